@@ -1,0 +1,6 @@
+# Projections, analytic test objects and (later) Fourier volume rendering.
+add_library(fovea_fvr STATIC
+  phantoms.cpp
+  detector.cpp
+)
+target_link_libraries(fovea_fvr PUBLIC fovea_resample)

@@ -1,0 +1,10 @@
+# Core of fovea: the volume type, the FFT layer and (later) the resampling
+# operators. Plain C++ over FFTW; no ITK, no file IO.
+add_library(fovea_resample STATIC
+  volume.cpp
+  fft_plan_cache.cpp
+)
+target_include_directories(fovea_resample PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(fovea_resample
+  PUBLIC Threads::Threads
+  PRIVATE PkgConfig::FFTW3F ${FFTW3F_THREADS_LIBRARY})

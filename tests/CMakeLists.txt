@@ -1,0 +1,31 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# ../shared/data beside the clone (DEVELOPERS.md); tests fail on a missing file under CI.
+get_filename_component(FOVEA_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+# Library and tool-layer unit tests: no ITK, no OpenImageIO, so they link and start fast.
+add_executable(fovea_unit_tests
+  test_volume.cpp
+  test_fft.cpp
+  test_phantoms.cpp
+  test_params.cpp
+  test_files.cpp
+)
+target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
+catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " PROPERTIES LABELS unit)
+
+add_executable(fovea_io_tests test_volume_io.cpp)
+target_compile_definitions(fovea_io_tests PRIVATE FOVEA_SHARED_DATA="${FOVEA_SHARED_DATA}")
+target_link_libraries(fovea_io_tests PRIVATE fovea_volume_io Catch2::Catch2WithMain)
+catch_discover_tests(fovea_io_tests TEST_PREFIX "io: " PROPERTIES LABELS io)
+
+pkg_check_modules(OIIO_TESTS REQUIRED IMPORTED_TARGET OpenImageIO)
+add_executable(fovea_image_tests test_image_io.cpp)
+target_link_libraries(fovea_image_tests PRIVATE fovea_image_io PkgConfig::OIIO_TESTS Catch2::Catch2WithMain)
+catch_discover_tests(fovea_image_tests TEST_PREFIX "image: " PROPERTIES LABELS image)
+
+add_executable(golden-compare golden_compare.cpp)
+target_link_libraries(golden-compare PRIVATE fovea_volume_io)
+
+include(cli_tests.cmake)

@@ -1,0 +1,134 @@
+# Command-line tests: golden files, bad input, pipes and reports.
+set(BIN ${CMAKE_BINARY_DIR}/bin)
+set(WORK ${CMAKE_CURRENT_BINARY_DIR}/cli-work)
+set(BAD ${CMAKE_CURRENT_BINARY_DIR}/bad-inputs)
+file(MAKE_DIRECTORY ${WORK} ${BAD})
+
+# --- Golden files (tests/golden/*.nrrd; ./dev goldens regenerates them on purpose) ---
+# fovea_golden(NAME TOOL ARGS... ) with tolerances suited to float maths: the
+# phantoms are sums of float-rounded double expressions (rtol 1e-6).
+function(fovea_golden name tool)
+  set(golden ${CMAKE_CURRENT_SOURCE_DIR}/golden/${name}.nrrd)
+  string(REPLACE ";" "|" args "${ARGN}")
+  add_test(NAME "golden: ${name}"
+    COMMAND ${CMAKE_COMMAND} -DTOOL=${BIN}/${tool} "-DARGS=${args}" -DOUTPUT=${WORK}/golden-${name}.nrrd
+            -DGOLDEN=${golden} -DCOMPARE=$<TARGET_FILE:golden-compare> -DRTOL=1e-6 -DATOL=1e-5
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/golden/run_golden.cmake)
+  set_tests_properties("golden: ${name}" PROPERTIES LABELS golden)
+endfunction()
+
+fovea_golden(phantom_head_16 phantom head --size 16 --spacing 2 --supersample 2)
+fovea_golden(phantom_head_smooth_12x10x8 phantom head --size 12,10,8 --spacing 1,1.5,2.5 --smooth 0.8)
+fovea_golden(phantom_marschner_lobb_12 phantom marschner-lobb --size 12)
+fovea_golden(phantom_cosines_periodic_8x6x5 phantom cosines --size 8,6,5 --periodic --terms 3 --seed 7)
+fovea_golden(phantom_cosines_12 phantom cosines --size 12 --terms 4 --seed 3 --max-frequency 0.3)
+fovea_golden(projection_head_lateral_24x16 phantom head --project --size 64 --direction 1,0,0 --detector 24,16)
+fovea_golden(projection_head_oblique_20 phantom head --project --size 64 --spacing 1,1,1.5 --direction 1,2,3 --up 0,0,1 --detector 20)
+
+# --- Bad input: exit 1 (or 2 for usage), one line on stderr, nothing lost ---
+set(NRRD_HEAD "NRRD0004\ntype: float\ndimension: 3\nencoding: raw\nendian: little\n")
+file(WRITE ${BAD}/garbage.nrrd "this is not a volume\n")
+file(WRITE ${BAD}/garbage.mha "ObjectType = Nonsense\nNDims = banana\n")
+file(WRITE ${BAD}/truncated.nrrd "${NRRD_HEAD}sizes: 4 4 4\n\n0123456789")
+file(WRITE ${BAD}/truncated.mha "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n0123")
+file(WRITE ${BAD}/zero-axis.nrrd "${NRRD_HEAD}sizes: 4 0 4\n\n")
+file(WRITE ${BAD}/zero-axis.mha "ObjectType = Image\nNDims = 3\nDimSize = 4 0 4\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n")
+file(WRITE ${BAD}/complex.nrrd "NRRD0004\ntype: float\ndimension: 4\nsizes: 2 2 2 2\nkinds: complex domain domain domain\nencoding: raw\nendian: little\n\n")
+file(APPEND ${BAD}/complex.nrrd "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef")
+file(WRITE ${BAD}/vector.mha "ObjectType = Image\nNDims = 3\nDimSize = 2 2 2\nElementNumberOfChannels = 3\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n012345678901234567890123")
+file(WRITE ${BAD}/no-extension "NRRD0004\n")
+file(MAKE_DIRECTORY ${BAD}/a-folder.nrrd)
+
+# fovea_expect_failure(NAME CODE REGEX [INPUT file] [OUTPUT file] COMMAND tool args...)
+function(fovea_expect_failure name code regex)
+  cmake_parse_arguments(F "" "INPUT;OUTPUT" "COMMAND" ${ARGN})
+  list(GET F_COMMAND 0 tool)
+  list(REMOVE_AT F_COMMAND 0)
+  string(REPLACE ";" "|" command "${BIN}/${tool};${F_COMMAND}")
+  set(extra)
+  if(F_INPUT)
+    list(APPEND extra -DINPUT=${F_INPUT})
+  endif()
+  if(F_OUTPUT)
+    list(APPEND extra -DOUTPUT=${F_OUTPUT})
+  endif()
+  add_test(NAME "bad input: ${name}"
+    COMMAND ${CMAKE_COMMAND} "-DCOMMAND=${command}" -DEXPECT_CODE=${code} "-DEXPECT_MESSAGE=${regex}" ${extra}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+  set_tests_properties("bad input: ${name}" PROPERTIES LABELS cli FIXTURES_REQUIRED cli_input)
+endfunction()
+
+# A valid input made by a tool: the fixture for the output-equals-input cases.
+add_test(NAME "cli fixture: input volume"
+  COMMAND ${BIN}/phantom marschner-lobb --size 6 -o ${WORK}/input.nrrd)
+set_tests_properties("cli fixture: input volume" PROPERTIES FIXTURES_SETUP cli_input LABELS cli)
+
+set(OUT ${WORK}/out.nrrd)
+fovea_expect_failure(missing-file 1 "^volume-convert: .*/nothing.nrrd: no such file$"
+  OUTPUT ${OUT} COMMAND volume-convert ${BAD}/nothing.nrrd -o ${OUT})
+fovea_expect_failure(unreadable-folder 1 "a-folder.nrrd: is a folder, not a file$"
+  OUTPUT ${OUT} COMMAND volume-convert ${BAD}/a-folder.nrrd -o ${OUT})
+fovea_expect_failure(unknown-format 1 "no-extension: not a NRRD or MetaImage volume"
+  INPUT ${BAD}/no-extension OUTPUT ${OUT} COMMAND volume-convert ${BAD}/no-extension -o ${OUT})
+fovea_expect_failure(garbage-nrrd-header 1 "garbage.nrrd: not a NRRD or MetaImage volume"
+  INPUT ${BAD}/garbage.nrrd OUTPUT ${OUT} COMMAND volume-convert ${BAD}/garbage.nrrd -o ${OUT})
+fovea_expect_failure(garbage-mha-header 1 "garbage.mha: unreadable header: DimSize required and not defined.$"
+  INPUT ${BAD}/garbage.mha OUTPUT ${OUT} COMMAND volume-info ${BAD}/garbage.mha)
+fovea_expect_failure(truncated-nrrd 1 "truncated.nrrd: cannot read the sample data: fread got only"
+  INPUT ${BAD}/truncated.nrrd OUTPUT ${OUT} COMMAND volume-convert ${BAD}/truncated.nrrd -o ${OUT})
+fovea_expect_failure(truncated-mha 1 "truncated.mha: truncated sample data: 4 of 256 bytes$"
+  INPUT ${BAD}/truncated.mha OUTPUT ${OUT} COMMAND volume-convert ${BAD}/truncated.mha -o ${OUT})
+fovea_expect_failure(zero-size-axis-nrrd 1 "zero-axis.nrrd: unreadable header: axis 1 size is zero"
+  INPUT ${BAD}/zero-axis.nrrd OUTPUT ${OUT} COMMAND volume-convert ${BAD}/zero-axis.nrrd -o ${OUT})
+fovea_expect_failure(zero-size-axis-mha 1 "zero-axis.mha: bad geometry: axis 1 has size 0$"
+  INPUT ${BAD}/zero-axis.mha OUTPUT ${OUT} COMMAND volume-info ${BAD}/zero-axis.mha)
+fovea_expect_failure(complex-pixels 1 "complex.nrrd: unsupported pixel type complex"
+  INPUT ${BAD}/complex.nrrd OUTPUT ${OUT} COMMAND volume-convert ${BAD}/complex.nrrd -o ${OUT})
+fovea_expect_failure(vector-pixels 1 "vector.mha: unsupported pixel type vector with 3 components"
+  INPUT ${BAD}/vector.mha OUTPUT ${OUT} COMMAND volume-convert ${BAD}/vector.mha -o ${OUT})
+fovea_expect_failure(output-equals-input 1 "input.nrrd: output is the same file as input .*refusing to overwrite an input$"
+  INPUT ${WORK}/input.nrrd OUTPUT ${WORK}/input.nrrd COMMAND volume-convert ${WORK}/input.nrrd -o ${WORK}/input.nrrd)
+fovea_expect_failure(output-equals-input-other-spelling 1 "output is the same file as input"
+  INPUT ${WORK}/input.nrrd OUTPUT ${WORK}/input.nrrd COMMAND volume-convert ${WORK}/input.nrrd -o ${WORK}/./input.nrrd --type int16)
+fovea_expect_failure(output-folder-missing 1 "out.nrrd: output folder .*/no-such-folder does not exist$"
+  INPUT ${WORK}/input.nrrd COMMAND volume-convert ${WORK}/input.nrrd -o ${WORK}/no-such-folder/out.nrrd)
+fovea_expect_failure(phantom-output-folder-missing 1 "output folder .* does not exist$"
+  COMMAND phantom head --size 8 -o ${WORK}/no-such-folder/head.nrrd)
+# Usage errors: exit 2.
+fovea_expect_failure(unknown-option 2 "^volume-convert: .*--speling.*\\(see --help\\)$"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND volume-convert ${WORK}/input.nrrd -o ${OUT} --speling 3)
+fovea_expect_failure(bad-pixel-type 2 "--type: expected one of float, double"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND volume-convert ${WORK}/input.nrrd -o ${OUT} --type complex)
+fovea_expect_failure(bad-list-length 2 "--spacing: expected 1 or 3 values, got 2"
+  OUTPUT ${OUT} COMMAND phantom head --spacing 1,2 -o ${OUT})
+fovea_expect_failure(unknown-output-format 2 "out.jpg: unknown output format '.jpg'"
+  OUTPUT ${WORK}/out.jpg COMMAND phantom head --size 8 --project -o ${WORK}/out.jpg)
+fovea_expect_failure(projection-of-non-head 2 "--project: exact projections exist for the head phantom only"
+  OUTPUT ${OUT} COMMAND phantom cosines --project -o ${OUT})
+fovea_expect_failure(cosines-above-nyquist 2 "--max-frequency"
+  OUTPUT ${OUT} COMMAND phantom cosines --max-frequency 0.5 -o ${OUT})
+fovea_expect_failure(missing-output 2 "output is required"
+  COMMAND phantom head --size 8)
+fovea_expect_failure(report-and-output-on-stdout 2 "--report: cannot share stdout"
+  COMMAND phantom head --size 8 -o - --report -)
+
+# --- Pipes: '-' reads stdin and writes stdout as NRRD ---
+foreach(volume mr_epi_oblique_aniso_vox.mha mr_brain_pd_oblique_series.nrrd)
+  add_test(NAME "pipe: volume-convert - -o - keeps ${volume}"
+    COMMAND sh -c "\"${BIN}/volume-convert\" - -o - --type int16 < \"${FOVEA_SHARED_DATA}/${volume}\" > \"${WORK}/piped-${volume}.nrrd\" && \"$<TARGET_FILE:golden-compare>\" \"${WORK}/piped-${volume}.nrrd\" \"${FOVEA_SHARED_DATA}/${volume}\" --rtol 0 --atol 0")
+  set_tests_properties("pipe: volume-convert - -o - keeps ${volume}" PROPERTIES LABELS "cli;shared")
+endforeach()
+add_test(NAME "pipe: phantom to volume-info"
+  COMMAND sh -c "\"${BIN}/phantom\" marschner-lobb --size 9,8,7 -o - | \"${BIN}/volume-info\" - --json")
+set_tests_properties("pipe: phantom to volume-info" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "\"size\": \\[[ \n]*9,[ \n]*8,[ \n]*7[ \n]*\\]")
+
+# --- Reports and the common options ---
+add_test(NAME "report: phantom --report has parameters, geometry, stages, peak memory"
+  COMMAND ${CMAKE_COMMAND} -DPHANTOM=${BIN}/phantom -DWORK=${WORK} -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_report.cmake)
+set_tests_properties("report: phantom --report has parameters, geometry, stages, peak memory" PROPERTIES LABELS cli)
+add_test(NAME "cli: --version" COMMAND ${BIN}/volume-info --version)
+set_tests_properties("cli: --version" PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "^volume-info \\(fovea\\) [0-9]+\\.[0-9]+\\.[0-9]+")
+add_test(NAME "cli: --help lists the declared parameters" COMMAND ${BIN}/phantom --help)
+set_tests_properties("cli: --help lists the declared parameters" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "--supersample K.*--max-frequency.*--window LEVEL,WIDTH.*--threads.*--report")

@@ -1,0 +1,22 @@
+# One golden-file case: run a tool, then compare its output with the golden
+# file, or, with FOVEA_REGENERATE_GOLDENS=1 in the environment (./dev goldens),
+# replace the golden file on purpose.
+# -DTOOL=... -DARGS=a|b|c -DOUTPUT=... -DGOLDEN=... -DCOMPARE=... -DRTOL=... -DATOL=...
+string(REPLACE "|" ";" arg_list "${ARGS}")
+file(REMOVE "${OUTPUT}")
+execute_process(COMMAND "${TOOL}" ${arg_list} -o "${OUTPUT}" RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${TOOL} exited with ${rc}")
+endif()
+if("$ENV{FOVEA_REGENERATE_GOLDENS}" STREQUAL "1")
+  file(COPY_FILE "${OUTPUT}" "${GOLDEN}")
+  message(STATUS "regenerated ${GOLDEN}")
+  return()
+endif()
+if(NOT EXISTS "${GOLDEN}")
+  message(FATAL_ERROR "golden file ${GOLDEN} is missing (./dev goldens makes it)")
+endif()
+execute_process(COMMAND "${COMPARE}" "${OUTPUT}" "${GOLDEN}" --rtol ${RTOL} --atol ${ATOL} RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "output differs from ${GOLDEN}")
+endif()

@@ -1,0 +1,173 @@
+// Round trips through every volume format, geometry and metadata included,
+// on synthetic volumes and on every real volume in ../shared/data.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+#include "shared_data.hpp"
+#include "tools/common/errors.hpp"
+#include "tools/volume_io/volume_io.hpp"
+
+namespace fs = std::filesystem;
+using namespace fovea;
+
+namespace {
+
+fs::path scratch() {
+    static const fs::path dir = [] {
+        const fs::path d = fs::temp_directory_path() / ("fovea-test-io-" + std::to_string(::getpid()));
+        fs::remove_all(d);
+        fs::create_directories(d);
+        return d;
+    }();
+    return dir;
+}
+
+// Oblique (rotated about two axes), anisotropic, off-centre, odd sizes.
+Volume synthetic_volume() {
+    Geometry g;
+    g.size = {7, 5, 3};
+    g.spacing = {0.7, 1.3, 3.1};
+    g.origin = {-12.5, 40.25, 7.125};
+    const double a = 0.4, b = -0.25;
+    const Mat3 rx{{{1, 0, 0}, {0, std::cos(a), -std::sin(a)}, {0, std::sin(a), std::cos(a)}}};
+    const Mat3 rz{{{std::cos(b), -std::sin(b), 0}, {std::sin(b), std::cos(b), 0}, {0, 0, 1}}};
+    g.direction = multiply(rz, rx);
+    Volume v(g);
+    for (std::size_t i = 0; i < v.samples.size(); ++i) v.samples[i] = float(std::sin(0.37 * double(i)) * 1000.0 - 20.0);
+    v.metadata["fovea_note"] = "round trip";
+    v.metadata["modality"] = "CT";
+    return v;
+}
+
+// ITK stores "space directions" = spacing x direction in 17 significant
+// digits and recovers spacing as a norm: exact to a few ulps, not bit-exact.
+void check_same_geometry(const Geometry& a, const Geometry& b) {
+    CHECK(a.size == b.size);
+    for (int r = 0; r < 3; ++r) {
+        CHECK(a.spacing[r] == Approx(b.spacing[r]).epsilon(1e-12));
+        CHECK(a.origin[r] == Approx(b.origin[r]).epsilon(1e-12).margin(1e-12));
+        for (int c = 0; c < 3; ++c) CHECK(a.direction[r][c] == Approx(b.direction[r][c]).margin(1e-12));
+    }
+}
+
+}  // namespace
+
+TEST_CASE("float volumes round-trip exactly through every format", "[io]") {
+    const Volume original = synthetic_volume();
+    const std::string name = GENERATE(as<std::string>{}, "v.nrrd", "vz.nrrd", "v.nhdr", "vz.nhdr", "v.mha", "vz.mha", "v.mhd");
+    const bool compress = name[1] == 'z';
+    const std::string path = (scratch() / name).string();
+    io::write_volume(original, path, {io::PixelType::float32, compress});
+    const io::LoadedVolume back = io::read_volume(path);
+    INFO(name);
+    check_same_geometry(back.volume.geometry, original.geometry);
+    CHECK(back.info.pixel_type == io::PixelType::float32);
+    CHECK(back.volume.samples == original.samples);
+    CHECK(back.volume.metadata.at("fovea_note") == "round trip");
+    CHECK(back.volume.metadata.at("modality") == "CT");
+}
+
+TEST_CASE("integer outputs round and clamp, and count what they clamp", "[io]") {
+    Volume v = synthetic_volume();
+    v.samples[0] = 1e6f;
+    v.samples[1] = -1e6f;
+    v.samples[2] = std::numeric_limits<float>::quiet_NaN();
+    v.samples[3] = 2.5f;   // ties round to even
+    v.samples[4] = -3.49f;
+    const std::string path = (scratch() / "i16.nrrd").string();
+    const io::WriteResult result = io::write_volume(v, path, {io::PixelType::int16, false});
+    CHECK(result.clamped == 3);
+    const io::LoadedVolume back = io::read_volume(path);
+    CHECK(back.info.pixel_type == io::PixelType::int16);
+    CHECK(back.volume.samples[0] == 32767.0f);
+    CHECK(back.volume.samples[1] == -32768.0f);
+    CHECK(back.volume.samples[2] == 0.0f);
+    CHECK(back.volume.samples[3] == 2.0f);
+    CHECK(back.volume.samples[4] == -3.0f);
+    for (std::size_t i = 5; i < v.samples.size(); ++i) REQUIRE(back.volume.samples[i] == std::nearbyint(v.samples[i]));
+
+    const io::WriteResult as_uint8 = io::write_volume(v, (scratch() / "u8.mha").string(), {io::PixelType::uint8, false});
+    std::size_t outside = 0;
+    for (float s : v.samples) outside += !(std::nearbyint(s) >= 0.0f && std::nearbyint(s) <= 255.0f);
+    CHECK(as_uint8.clamped == outside);
+}
+
+TEST_CASE("every real volume round-trips through NRRD, NHDR and MetaImage in its own pixel type", "[io][shared]") {
+    for (const char* name : shared_volumes) {
+        const auto path = shared_data(name);
+        if (!path) continue;
+        INFO(name);
+        const io::LoadedVolume original = io::read_volume(*path);
+        const io::VolumeFileInfo header = io::read_volume_info(*path);
+        CHECK(header.geometry == original.volume.geometry);
+        CHECK(header.pixel_type == original.info.pixel_type);
+        for (const char* ext : {".nrrd", ".nhdr", ".mha", ".mhd"}) {
+            const std::string out = (scratch() / (std::string("real") + ext)).string();
+            io::write_volume(original.volume, out, {original.info.pixel_type, std::string(ext) == ".nrrd"});
+            const io::LoadedVolume back = io::read_volume(out);
+            INFO(ext);
+            CHECK(back.info.pixel_type == original.info.pixel_type);
+            check_same_geometry(back.volume.geometry, original.volume.geometry);
+            CHECK(back.volume.samples == original.volume.samples);
+        }
+    }
+}
+
+TEST_CASE("real volumes carry the geometry their provenance states", "[io][shared]") {
+    // Values from ../shared/data/PROVENANCE.md.
+    if (const auto path = shared_data("ct_chest_ctchest4.mha")) {
+        const auto info = io::read_volume_info(*path);
+        CHECK(info.pixel_type == io::PixelType::int32);
+        CHECK(info.geometry.size == Index3{128, 128, 34});
+        CHECK(info.geometry.direction[0][0] == Approx(-1.0).epsilon(1e-12));
+        CHECK(info.geometry.direction[1][1] == Approx(-1.0).epsilon(1e-12));
+        CHECK(info.geometry.origin[2] == Approx(-340.25));
+    }
+    if (const auto path = shared_data("mr_brain_pd_oblique_series.nrrd")) {
+        const auto info = io::read_volume_info(*path);
+        CHECK(info.pixel_type == io::PixelType::int16);
+        CHECK(info.geometry.spacing[2] == Approx(7.000524).epsilon(1e-6));
+        // 7.7 degrees about x.
+        CHECK(std::acos(info.geometry.direction[1][1]) * 180.0 / M_PI == Approx(7.7).margin(0.05));
+    }
+}
+
+TEST_CASE("unsupported and broken files fail with InputError naming the file", "[io]") {
+    const fs::path dir = scratch();
+    auto write = [&](const std::string& name, const std::string& text) {
+        std::ofstream(dir / name, std::ios::binary) << text;
+        return (dir / name).string();
+    };
+    const std::string nrrd_head = "NRRD0004\ntype: float\ndimension: 3\nencoding: raw\nendian: little\n";
+    struct Case {
+        std::string path, message;
+    };
+    const Case cases[] = {
+        {(dir / "absent.nrrd").string(), "no such file"},
+        {dir.string(), "is a folder"},
+        {write("garbage.nrrd", "this is not a volume\n"), "not a NRRD or MetaImage volume"},
+        {write("short.nrrd", nrrd_head + "sizes: 4 4 4\n\n0123456789"), "cannot read the sample data"},
+        {write("short.mha", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n0123"),
+         "truncated sample data: 4 of 256 bytes"},
+        {write("zero.nrrd", nrrd_head + "sizes: 4 0 4\n\n"), "size is zero"},
+        {write("zero.mha", "ObjectType = Image\nNDims = 3\nDimSize = 4 0 4\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n"),
+         "axis 1 has size 0"},
+        {write("complex.nrrd", "NRRD0004\ntype: float\ndimension: 4\nsizes: 2 4 4 4\nkinds: complex domain domain domain\n"
+                               "encoding: raw\nendian: little\n\n"),
+         "unsupported pixel type complex"},
+        {write("vector.mha", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementNumberOfChannels = 3\n"
+                             "ElementType = MET_FLOAT\nElementDataFile = LOCAL\n"),
+         "unsupported pixel type vector"},
+        {write("nodata.mhd", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_FLOAT\nElementDataFile = gone.raw\n"),
+         "is missing"},
+    };
+    for (const auto& c : cases) {
+        INFO(c.path);
+        CHECK_THROWS_AS(io::read_volume(c.path), InputError);
+        CHECK_THROWS_WITH(io::read_volume(c.path), Catch::StartsWith(c.path + ": ") && Catch::Contains(c.message));
+    }
+}

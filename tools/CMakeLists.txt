@@ -1,0 +1,24 @@
+# The shared piece of every tool: parameter declarations (CLI11 + JSON),
+# the common main, reports and atomic file handling.
+add_library(fovea_cli STATIC
+  common/params.cpp
+  common/tool.cpp
+  common/files.cpp
+)
+target_link_libraries(fovea_cli PUBLIC fovea_resample nlohmann_json::nlohmann_json PRIVATE CLI11::CLI11)
+
+# ITK and OpenImageIO each live in their own folder (ITK_USE_FILE applies to a
+# whole directory; OIIO costs 0.28 s per process start, so only image writers link it).
+add_subdirectory(volume_io)
+add_subdirectory(image_io)
+
+function(fovea_tool name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  install(TARGETS ${name} RUNTIME DESTINATION bin)
+endfunction()
+
+fovea_tool(volume-info volume_info.cpp fovea_volume_io)
+fovea_tool(volume-convert volume_convert.cpp fovea_volume_io)
+fovea_tool(phantom phantom.cpp fovea_fvr fovea_image_io)

@@ -1,0 +1,97 @@
+#pragma once
+// The shared main of every fovea tool (DESIGN.md 3): parses the tool's
+// ParamTable plus the common options, runs the tool, maps failures to exit
+// codes (1 bad input / failed run, 2 usage), prints one-line errors and
+// writes the --report JSON.
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "libresample/volume.hpp"
+#include "tools/common/params.hpp"
+
+namespace fovea::fft {
+class PlanCache;
+}
+
+namespace fovea {
+
+struct ToolInfo {
+    std::string name;         // executable name
+    std::string summary;      // one line for --help
+    std::string description;  // a paragraph for --help (may be empty)
+    bool uses_fft = false;    // adds --plan and the FFTW wisdom cache
+};
+
+class ToolContext {
+public:
+    ToolContext(const ToolInfo& info, int threads, bool quiet, std::string plan_rigor);
+    ~ToolContext();
+    ToolContext(const ToolContext&) = delete;
+    ToolContext& operator=(const ToolContext&) = delete;
+
+    int threads() const { return threads_; }
+    bool quiet() const { return quiet_; }
+
+    // One line on stderr (unless --quiet) and an entry in the report.
+    void warn(const std::string& message);
+    const std::vector<std::string>& warnings() const { return warnings_; }
+
+    // Times a named stage into the report; the stage ends when the returned
+    // object goes out of scope.
+    class Stage {
+    public:
+        Stage(ToolContext& ctx, std::string name);
+        ~Stage();
+        Stage(const Stage&) = delete;
+        Stage& operator=(const Stage&) = delete;
+
+    private:
+        ToolContext& ctx_;
+        std::string name_;
+        std::chrono::steady_clock::time_point start_;
+    };
+    Stage stage(std::string name) { return Stage(*this, std::move(name)); }
+
+    // A progress callback (fraction in [0,1]) that draws on stderr only when
+    // it is a terminal, --quiet is off and the work has run for over 2 s.
+    std::function<void(double)> progress(const std::string& label);
+
+    void record_input(const std::string& path, const Geometry& g);
+    void record_output(const std::string& path, const Geometry& g);
+    // Tool-specific report entries (measured values, chosen defaults).
+    nlohmann::json& report_extra() { return extra_; }
+
+    // The FFT plan cache, made on first use with --threads and --plan, its
+    // wisdom read from and written back to the cache file.
+    fft::PlanCache& plans();
+
+    nlohmann::json report_json() const;
+
+private:
+    friend class Stage;
+    const ToolInfo& info_;
+    int threads_;
+    bool quiet_;
+    std::string plan_rigor_;
+    std::vector<std::string> warnings_;
+    nlohmann::json stages_ = nlohmann::json::array();
+    nlohmann::json inputs_ = nlohmann::json::array();
+    nlohmann::json outputs_ = nlohmann::json::array();
+    nlohmann::json extra_ = nlohmann::json::object();
+    std::unique_ptr<fft::PlanCache> plans_;
+    std::string wisdom_loaded_;
+    std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+nlohmann::json geometry_json(const Geometry& g);
+
+// Runs a tool; returns the process exit code. `run` reads, computes, writes.
+int run_tool(int argc, char** argv, const ToolInfo& info, cli::ParamTable& params,
+             const std::function<void(ToolContext&)>& run);
+
+}  // namespace fovea

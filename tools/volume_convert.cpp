@@ -1,0 +1,45 @@
+// volume-convert: between NRRD, NHDR, MHA, MHD and pipes, geometry exact.
+#include "tools/common/errors.hpp"
+#include "tools/common/files.hpp"
+#include "tools/common/tool.hpp"
+#include "tools/volume_io/volume_io.hpp"
+#include "tools/volume_io/volume_outputs.hpp"
+
+namespace {
+
+struct Options {
+    std::string input, output;
+    fovea::io::VolumeOutputOptions out;
+};
+
+void run(fovea::ToolContext& ctx, const Options& opt) {
+    using namespace fovea;
+    files::check_output_path(opt.output, {opt.input});
+    if (!io::is_volume_path(opt.output))
+        throw UsageError(opt.output + ": unsupported volume format '" + files::extension_of(opt.output) +
+                         "' (use .nrrd, .nhdr, .mha or .mhd)");
+    io::LoadedVolume loaded = [&] {
+        auto stage = ctx.stage("read");
+        return io::read_volume(opt.input);
+    }();
+    ctx.record_input(opt.input, loaded.volume.geometry);
+    ctx.report_extra()["source_pixel_type"] = io::pixel_type_name(loaded.info.pixel_type);
+    auto stage = ctx.stage("write");
+    io::write_volume_output(ctx, loaded.volume, opt.output, opt.out);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    using fovea::cli::ParamRole;
+    Options opt;
+    fovea::cli::ParamTable params;
+    params.add("input", opt.input, "Volume file or - for stdin").as(ParamRole::input).must();
+    params.add("output", opt.output, "Output volume (.nrrd .nhdr .mha .mhd) or - for stdout (NRRD)").as(ParamRole::output).must();
+    fovea::io::add_volume_output_params(params, opt.out);
+    const fovea::ToolInfo info{"volume-convert", "Convert a volume between NRRD, NHDR, MetaImage (.mha/.mhd) and pipes",
+                               "Geometry (spacing, origin, oblique directions) and metadata are kept; voxels are exact "
+                               "when the output type can hold them, else rounded and clamped with a warning.",
+                               false};
+    return fovea::run_tool(argc, argv, info, params, [&](fovea::ToolContext& ctx) { run(ctx, opt); });
+}

@@ -1,0 +1,80 @@
+// volume-info: what a volume file holds (like c3d -info, unu head, mrinfo).
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <sstream>
+
+#include "tools/common/files.hpp"
+#include "tools/common/tool.hpp"
+#include "tools/volume_io/volume_io.hpp"
+
+namespace {
+
+struct Options {
+    std::string input;
+    bool json = false;
+    bool header_only = false;
+};
+
+std::string triple(const fovea::Vec3& v) {
+    std::ostringstream out;
+    out.precision(9);
+    out << v[0] << " " << v[1] << " " << v[2];
+    return out.str();
+}
+
+void run(fovea::ToolContext& ctx, const Options& opt) {
+    using namespace fovea;
+    io::VolumeFileInfo info;
+    std::optional<ValueRange> range;
+    {
+        auto stage = ctx.stage("read");
+        if (opt.header_only) {
+            info = io::read_volume_info(opt.input);
+        } else {
+            io::LoadedVolume loaded = io::read_volume(opt.input);
+            info = loaded.info;
+            range = value_range(loaded.volume);
+        }
+    }
+    const Geometry& g = info.geometry;
+    ctx.record_input(opt.input, g);
+    if (opt.json) {
+        nlohmann::json j = geometry_json(g);
+        j["file"] = opt.input;
+        j["format"] = info.format;
+        j["dimension"] = info.dimension;
+        j["pixel_type"] = io::pixel_type_name(info.pixel_type);
+        j["metadata"] = info.metadata;
+        if (range) j["range"] = {{"min", range->min}, {"max", range->max}, {"non_finite", range->non_finite}};
+        std::cout << j.dump(2) << "\n";
+        return;
+    }
+    std::cout << "file:        " << opt.input << "\n"
+              << "format:      " << info.format << " (" << info.dimension << "-D)\n"
+              << "pixel type:  " << io::pixel_type_name(info.pixel_type) << "\n"
+              << "size:        " << g.size[0] << " " << g.size[1] << " " << g.size[2] << "\n"
+              << "spacing:     " << triple(g.spacing) << "\n"
+              << "origin:      " << triple(g.origin) << "\n"
+              << "direction:   " << triple(column(g.direction, 0)) << " | " << triple(column(g.direction, 1))
+              << " | " << triple(column(g.direction, 2)) << "  (columns: axis directions)\n";
+    if (range) {
+        std::cout << "range:       " << range->min << " .. " << range->max;
+        if (range->non_finite) std::cout << "  (" << range->non_finite << " NaN/Inf samples)";
+        std::cout << "\n";
+    }
+    std::cout << "metadata:    " << (info.metadata.empty() ? "(none)" : "") << "\n";
+    for (const auto& [key, value] : info.metadata) std::cout << "  " << key << " = " << value << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    Options opt;
+    fovea::cli::ParamTable params;
+    params.add("input", opt.input, "Volume file (.nrrd .nhdr .mha .mhd) or - for stdin").as(fovea::cli::ParamRole::input).must();
+    params.add("json", opt.json, "Print JSON instead of text");
+    params.add("header-only", opt.header_only, "Read the header only (no value range)");
+    const fovea::ToolInfo info{"volume-info", "Print a volume's size, spacing, origin, direction, pixel type, value range and metadata", "", false};
+    return fovea::run_tool(argc, argv, info, params, [&](fovea::ToolContext& ctx) { run(ctx, opt); });
+}

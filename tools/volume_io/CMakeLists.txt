@@ -1,0 +1,9 @@
+find_package(ITK 5.2 REQUIRED COMPONENTS
+  ITKCommon ITKIOImageBase ITKIONRRD ITKIOMeta ITKIOTransformBase ITKIOTransformInsightLegacy)
+# Registers the IO factories; applies to this directory only.
+include(${ITK_USE_FILE})
+
+add_library(fovea_volume_io STATIC volume_io.cpp volume_outputs.cpp)
+# SYSTEM: ITK's headers would flood -Wall -Wextra.
+target_include_directories(fovea_volume_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+target_link_libraries(fovea_volume_io PUBLIC fovea_cli PRIVATE ${ITK_LIBRARIES})

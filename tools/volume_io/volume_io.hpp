@@ -1,0 +1,52 @@
+#pragma once
+// Volume files through ITK (DESIGN.md 2): .nrrd (raw/gzip), .nhdr + data,
+// .mha, .mhd + raw; '-' is stdin/stdout as NRRD. ITK stays behind this
+// header: nothing here includes it.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "libresample/volume.hpp"
+
+namespace fovea::io {
+
+enum class PixelType { uint8, int8, uint16, int16, uint32, int32, uint64, int64, float32, float64 };
+
+const char* pixel_type_name(PixelType t);
+// "float", "float32", "double", "int16", "short", ... ; throws UsageError.
+PixelType parse_pixel_type(const std::string& name);
+// The names accepted by --type, for help texts and choices.
+std::vector<std::string> writable_pixel_type_names();
+
+struct VolumeFileInfo {
+    Geometry geometry;
+    PixelType pixel_type = PixelType::float32;
+    std::string format;  // "NRRD" or "MetaImage"
+    int dimension = 3;   // as stored: 2 or 3
+    Metadata metadata;
+};
+
+struct LoadedVolume {
+    Volume volume;
+    VolumeFileInfo info;
+};
+
+// Header only: no sample data is read. Throws InputError("FILE: problem").
+VolumeFileInfo read_volume_info(const std::string& path);
+LoadedVolume read_volume(const std::string& path);
+
+bool is_volume_path(const std::string& path);  // by extension, or '-'
+
+struct WriteOptions {
+    PixelType type = PixelType::float32;
+    bool compress = false;  // gzip NRRD / zlib MetaImage
+};
+
+struct WriteResult {
+    std::size_t clamped = 0;  // samples rounded outside the type's range (or NaN) and clamped
+};
+
+// Atomic: written to a temporary folder beside the target, then renamed.
+WriteResult write_volume(const Volume& volume, const std::string& path, const WriteOptions& options = {});
+
+}  // namespace fovea::io

@@ -1,0 +1,22 @@
+#include "tools/volume_io/volume_outputs.hpp"
+
+#include "tools/volume_io/volume_io.hpp"
+
+namespace fovea::io {
+
+void add_volume_output_params(cli::ParamTable& table, VolumeOutputOptions& options) {
+    table.add("type", options.type, "Output pixel type; integer types are rounded and clamped (with a warning)")
+        .one_of(writable_pixel_type_names());
+    table.add("compress", options.compress, "Compress volume outputs (gzip NRRD, zlib MetaImage)");
+}
+
+void write_volume_output(ToolContext& ctx, const Volume& volume, const std::string& path, const VolumeOutputOptions& options) {
+    const WriteOptions write_options{parse_pixel_type(options.type), options.compress};
+    const WriteResult result = write_volume(volume, path, write_options);
+    if (result.clamped > 0)
+        ctx.warn(path + ": " + std::to_string(result.clamped) + " of " + std::to_string(volume.samples.size()) +
+                 " samples were outside the " + options.type + " range (or NaN) and were clamped");
+    ctx.record_output(path, volume.geometry);
+}
+
+}  // namespace fovea::io

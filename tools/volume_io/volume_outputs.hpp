@@ -1,0 +1,22 @@
+#pragma once
+// The volume-output options every tool writing volumes shares (--type,
+// --compress), and the write that reports clamping and geometry.
+#include <string>
+
+#include "libresample/volume.hpp"
+#include "tools/common/params.hpp"
+#include "tools/common/tool.hpp"
+
+namespace fovea::io {
+
+struct VolumeOutputOptions {
+    std::string type = "float";
+    bool compress = false;
+};
+
+void add_volume_output_params(cli::ParamTable& table, VolumeOutputOptions& options);
+
+// Writes atomically, warns with the count of clamped samples, records the output in the report.
+void write_volume_output(ToolContext& ctx, const Volume& volume, const std::string& path, const VolumeOutputOptions& options);
+
+}  // namespace fovea::io
