@@ -2,7 +2,13 @@
 # operators. Plain C++ over FFTW; no ITK, no file IO.
 add_library(fovea_resample STATIC
   volume.cpp
+  output_grid.cpp
+  axis_operator.cpp
+  frequency_axis.cpp
+  spatial_axis.cpp
+  separable_resample.cpp
   fft_plan_cache.cpp
+  kernels.cpp
 )
 target_include_directories(fovea_resample PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(fovea_resample

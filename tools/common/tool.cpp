@@ -80,7 +80,7 @@ ToolContext::ToolContext(const ToolInfo& info, int threads, bool quiet, std::str
     : info_(info), threads_(threads), quiet_(quiet), plan_rigor_(std::move(plan_rigor)) {}
 
 ToolContext::~ToolContext() {
-    if (!plans_) return;
+    if (plans_.empty()) return;
     // Wisdom is an optimisation: failing to store it must not fail the run.
     try {
         const std::string wisdom = fft::export_wisdom();
@@ -122,14 +122,16 @@ void ToolContext::record_output(const std::string& path, const Geometry& g) {
     outputs_.push_back({{"path", path}, {"geometry", geometry_json(g)}});
 }
 
-fft::PlanCache& ToolContext::plans() {
-    if (!plans_) {
-        plans_ = std::make_unique<fft::PlanCache>(threads_, fft::parse_rigor(plan_rigor_));
+fft::PlanCache& ToolContext::plans(int fftw_threads) {
+    if (!wisdom_read_) {
+        wisdom_read_ = true;
         wisdom_loaded_ = files::read_text_if_exists(files::wisdom_path());
         if (!wisdom_loaded_.empty() && !fft::import_wisdom(wisdom_loaded_))
             warn("FFTW wisdom in " + files::wisdom_path().string() + " is unreadable; planning without it");
     }
-    return *plans_;
+    auto& cache = plans_[fftw_threads];
+    if (!cache) cache = std::make_unique<fft::PlanCache>(fftw_threads, fft::parse_rigor(plan_rigor_));
+    return *cache;
 }
 
 json ToolContext::report_json() const {

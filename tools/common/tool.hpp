@@ -5,6 +5,7 @@
 // writes the --report JSON.
 #include <chrono>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -66,9 +67,10 @@ public:
     // Tool-specific report entries (measured values, chosen defaults).
     nlohmann::json& report_extra() { return extra_; }
 
-    // The FFT plan cache, made on first use with --threads and --plan, its
-    // wisdom read from and written back to the cache file.
-    fft::PlanCache& plans();
+    // An FFT plan cache with `fftw_threads` threads per transform (1 when the
+    // tool parallelises over beams or views itself), made on first use with
+    // --plan; FFTW wisdom is read from and written back to the cache file.
+    fft::PlanCache& plans(int fftw_threads = 1);
 
     nlohmann::json report_json() const;
 
@@ -83,7 +85,8 @@ private:
     nlohmann::json inputs_ = nlohmann::json::array();
     nlohmann::json outputs_ = nlohmann::json::array();
     nlohmann::json extra_ = nlohmann::json::object();
-    std::unique_ptr<fft::PlanCache> plans_;
+    std::map<int, std::unique_ptr<fft::PlanCache>> plans_;
+    bool wisdom_read_ = false;
     std::string wisdom_loaded_;
     std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };

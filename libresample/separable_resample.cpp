@@ -1,0 +1,82 @@
+#include "libresample/separable_resample.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "libresample/spatial_axis.hpp"
+
+namespace fovea {
+
+Kernel kernel_for_method(const SeparableOptions& o) {
+    Kernel k = parse_kernel(o.method);
+    k.a = o.a;
+    k.radius = o.radius;
+    return k;
+}
+
+SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid, const SeparableOptions& options,
+                                   fft::PlanCache& plans, int threads) {
+    const bool frequency = options.method == "freq";
+    const std::optional<Kernel> kernel = frequency ? std::nullopt : std::optional<Kernel>(kernel_for_method(options));
+
+    // Shrinking axes first, then the smallest magnifications: intermediates stay small.
+    std::array<int, 3> order{0, 1, 2};
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+        return double(grid.axes[a].output_size) / double(grid.axes[a].input_size) <
+               double(grid.axes[b].output_size) / double(grid.axes[b].input_size);
+    });
+
+    SeparableResult result;
+    const Volume* current = &input;
+    Volume stage;
+    for (int axis : order) {
+        const AxisMap& map = grid.axes[axis];
+        if (map.identity()) continue;
+        AxisStep step{axis, map.input_size, map.output_size, map.magnification(), "", "", 0};
+        Volume next;
+        if (frequency) {
+            FrequencyOptions fo{options.boundary, options.window.value_or(default_spectral_window(map.magnification())), options.fft};
+            const FrequencyAxisResampler op(map, fo, plans);
+            step.operation = op.uses_chirpz() ? "chirpz" : "fftw";
+            step.window = spectral_window_name(fo.window);
+            step.transform_length = op.evaluation_length();
+            next = apply_along_axis(*current, axis, op, threads);
+        } else {
+            const SpatialAxisResampler op(map, *kernel);
+            step.operation = kernel->spec();
+            next = apply_along_axis(*current, axis, op, threads);
+        }
+        stage = std::move(next);
+        current = &stage;
+        result.steps.push_back(step);
+    }
+    result.volume = current == &input ? input : std::move(stage);
+    result.volume.geometry = grid.output;
+    return result;
+}
+
+double end_to_end_jump(const Volume& v, int axis) {
+    const Index3& n = v.size();
+    if (n[axis] < 2) return 0.0;
+    const ValueRange range = value_range(v);
+    const double span = double(range.max) - double(range.min);
+    if (!(span > 0.0)) return 0.0;
+    double sum = 0.0;
+    std::size_t count = 0;
+    Index3 i{};
+    const int u = axis == 0 ? 1 : 0, w = axis == 2 ? 1 : 2;
+    for (i[w] = 0; i[w] < n[w]; ++i[w])
+        for (i[u] = 0; i[u] < n[u]; ++i[u]) {
+            Index3 first = i, last = i;
+            first[axis] = 0;
+            last[axis] = n[axis] - 1;
+            const double d = double(v.at(last[0], last[1], last[2])) - double(v.at(first[0], first[1], first[2]));
+            sum += d * d;
+            ++count;
+        }
+    return std::sqrt(sum / double(count)) / span;
+}
+
+}  // namespace fovea
