@@ -59,24 +59,28 @@ SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid
 
 double end_to_end_jump(const Volume& v, int axis) {
     const Index3& n = v.size();
-    if (n[axis] < 2) return 0.0;
-    const ValueRange range = value_range(v);
-    const double span = double(range.max) - double(range.min);
-    if (!(span > 0.0)) return 0.0;
-    double sum = 0.0;
-    std::size_t count = 0;
+    if (n[axis] < 3) return 0.0;
+    const std::size_t stride = axis == 0 ? 1 : axis == 1 ? n[0] : n[0] * n[1];
+    double ends = 0.0, neighbours = 0.0;
+    std::size_t beams = 0;
     Index3 i{};
     const int u = axis == 0 ? 1 : 0, w = axis == 2 ? 1 : 2;
     for (i[w] = 0; i[w] < n[w]; ++i[w])
         for (i[u] = 0; i[u] < n[u]; ++i[u]) {
-            Index3 first = i, last = i;
-            first[axis] = 0;
-            last[axis] = n[axis] - 1;
-            const double d = double(v.at(last[0], last[1], last[2])) - double(v.at(first[0], first[1], first[2]));
-            sum += d * d;
-            ++count;
+            Index3 start = i;
+            start[axis] = 0;
+            const float* beam = v.samples.data() + v.linear_index(start[0], start[1], start[2]);
+            const double jump = double(beam[(n[axis] - 1) * stride]) - double(beam[0]);
+            ends += jump * jump;
+            for (std::size_t t = 0; t + 1 < n[axis]; ++t) {
+                const double d = double(beam[(t + 1) * stride]) - double(beam[t * stride]);
+                neighbours += d * d;
+            }
+            ++beams;
         }
-    return std::sqrt(sum / double(count)) / span;
+    const double typical = std::sqrt(neighbours / double(beams * (n[axis] - 1)));
+    const double end = std::sqrt(ends / double(beams));
+    return typical > 0.0 ? end / typical : (end > 0.0 ? 1e9 : 0.0);
 }
 
 }  // namespace fovea

@@ -44,8 +44,9 @@ Kernel kernel_for_method(const SeparableOptions& options);
 SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid, const SeparableOptions& options,
                                    fft::PlanCache& plans, int threads);
 
-// RMS over beams of (last - first sample) along `axis`, relative to the
-// volume's value range: large values make periodic boundaries ring.
+// RMS over beams of (last - first sample) along `axis`, relative to the RMS
+// difference of neighbouring samples: about 1 for data that continue
+// periodically, large where a periodic boundary puts a jump.
 double end_to_end_jump(const Volume& v, int axis);
 
 }  // namespace fovea

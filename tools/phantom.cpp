@@ -28,6 +28,7 @@ struct Options {
     int seed = 1;
     double max_frequency = 0.25;
     bool periodic = false;
+    std::vector<int> frequency_grid;
     bool project = false;
     std::vector<double> direction{1.0, 0.0, 0.0};
     std::vector<double> up;
@@ -101,7 +102,10 @@ Volume sampled_phantom(ToolContext& ctx, const Options& opt, const Geometry& gri
     } else {
         phantom::CosineSum sum;
         try {
-            sum = phantom::make_cosine_sum(grid.size, opt.terms, std::uint64_t(opt.seed), opt.max_frequency, opt.periodic);
+            Index3 frequency_size = grid.size;
+            for (int a = 0; a < 3 && !opt.frequency_grid.empty(); ++a)
+                frequency_size[a] = std::size_t(opt.frequency_grid.size() == 1 ? opt.frequency_grid[0] : opt.frequency_grid[a]);
+            sum = phantom::make_cosine_sum(frequency_size, opt.terms, std::uint64_t(opt.seed), opt.max_frequency, opt.periodic);
         } catch (const std::invalid_argument& e) {
             throw UsageError(std::string("--max-frequency/--terms: ") + e.what());
         }
@@ -146,6 +150,12 @@ int main(int argc, char** argv) {
     params.add("seed", opt.seed, "Cosines: random seed (same seed, same volume on every machine)").at_least(0);
     params.add("max-frequency", opt.max_frequency, "Cosines: highest frequency per axis in cycles per sample (< 0.5)").at_least(0.0);
     params.add("periodic", opt.periodic, "Cosines: whole periods over the grid (exactly periodic samples)");
+    params.add("frequency-grid", opt.frequency_grid,
+               "Cosines: the grid size whose samples --max-frequency counts cycles in [default: --size]; the same "
+               "seed then gives the same function on any grid of the same field of view (ground truth for resampling)")
+        .list_of({1, 3})
+        .named("N[,NY,NZ]")
+        .at_least(1);
     params.add("project", opt.project, "Head: write the exact parallel-beam X-ray projection instead of a volume");
     params.add("direction", opt.direction, "Projection ray direction (physical LPS)").list_of({3}).named("X,Y,Z");
     params.add("up", opt.up, "Projection up vector [default: superior, or anterior for views along z]").list_of({3}).named("X,Y,Z");

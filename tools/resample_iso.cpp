@@ -31,9 +31,9 @@ struct Options {
     io::VolumeOutputOptions out;
 };
 
-// A periodic boundary on data whose ends differ by more than this fraction of
-// the value range rings visibly (Gibbs at the wrap-around jump).
-constexpr double periodic_jump_warning = 0.1;
+// A periodic boundary on data whose ends differ by several typical neighbour
+// steps rings visibly (Gibbs at the wrap-around jump).
+constexpr double periodic_jump_warning = 2.0;
 
 void replace_or_refuse_non_finite(Volume& v, const std::string& file, const std::string& policy) {
     std::size_t count = 0, first = 0;
@@ -95,10 +95,11 @@ void run(ToolContext& ctx, const Options& opt) {
     if (opt.method == "freq" && so.boundary == Boundary::periodic)
         for (int a = 0; a < 3; ++a)
             if (!grid.axes[a].identity())
-                if (const double jump = end_to_end_jump(input, a); jump > periodic_jump_warning)
-                    ctx.warn("axis " + std::to_string(a) + " has a strong step between its first and last samples (RMS " +
-                             std::to_string(int(std::lround(jump * 100))) +
-                             " % of the value range): --boundary periodic will ring; mirror avoids it");
+                if (const double jump = end_to_end_jump(input, a);
+                    (ctx.report_extra()["end_to_end_jump"][std::to_string(a)] = jump, jump > periodic_jump_warning))
+                    ctx.warn("axis " + std::to_string(a) + " has a strong step between its first and last samples (" +
+                             std::to_string(int(std::lround(jump))) +
+                             "x the typical step between neighbours): --boundary periodic will ring; mirror avoids it");
 
     const ValueRange input_range = value_range(input);
     SeparableResult result = [&] {
