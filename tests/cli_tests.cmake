@@ -5,14 +5,23 @@ set(BAD ${CMAKE_CURRENT_BINARY_DIR}/bad-inputs)
 file(MAKE_DIRECTORY ${WORK} ${BAD})
 
 # --- Golden files (tests/golden/*.nrrd; ./dev goldens regenerates them on purpose) ---
-# fovea_golden(NAME TOOL ARGS... ) with tolerances suited to float maths: the
-# phantoms are sums of float-rounded double expressions (rtol 1e-6).
+# fovea_golden(NAME TOOL ARGS... [RTOL r] [ATOL a]) with tolerances suited to
+# float maths: the phantoms are sums of float-rounded double expressions
+# (rtol 1e-6); FFT-based results on CT values of a few thousand carry
+# eps * log2(n) * max ~ 1e-3 of plan-dependent rounding (atol 0.05 HU).
 function(fovea_golden name tool)
+  cmake_parse_arguments(G "" "RTOL;ATOL" "" ${ARGN})
+  if(NOT G_RTOL)
+    set(G_RTOL 1e-6)
+  endif()
+  if(NOT G_ATOL)
+    set(G_ATOL 1e-5)
+  endif()
   set(golden ${CMAKE_CURRENT_SOURCE_DIR}/golden/${name}.nrrd)
-  string(REPLACE ";" "|" args "${ARGN}")
+  string(REPLACE ";" "|" args "${G_UNPARSED_ARGUMENTS}")
   add_test(NAME "golden: ${name}"
     COMMAND ${CMAKE_COMMAND} -DTOOL=${BIN}/${tool} "-DARGS=${args}" -DOUTPUT=${WORK}/golden-${name}.nrrd
-            -DGOLDEN=${golden} -DCOMPARE=$<TARGET_FILE:golden-compare> -DRTOL=1e-6 -DATOL=1e-5
+            -DGOLDEN=${golden} -DCOMPARE=$<TARGET_FILE:golden-compare> -DRTOL=${G_RTOL} -DATOL=${G_ATOL}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/golden/run_golden.cmake)
   set_tests_properties("golden: ${name}" PROPERTIES LABELS golden)
 endfunction()
@@ -24,6 +33,17 @@ fovea_golden(phantom_cosines_periodic_8x6x5 phantom cosines --size 8,6,5 --perio
 fovea_golden(phantom_cosines_12 phantom cosines --size 12 --terms 4 --seed 3 --max-frequency 0.3)
 fovea_golden(projection_head_lateral_24x16 phantom head --project --size 64 --direction 1,0,0 --detector 24,16)
 fovea_golden(projection_head_oblique_20 phantom head --project --size 64 --spacing 1,1,1.5 --direction 1,2,3 --up 0,0,1 --detector 20)
+
+# resample-iso on real data (16 x 16 in-plane to keep the goldens small: that
+# also exercises anti-aliased minification), to 2.5 mm slices.
+set(CHEST ${FOVEA_SHARED_DATA}/ct_chest_ctchest4.nrrd)
+set(PD ${FOVEA_SHARED_DATA}/mr_brain_pd_oblique_series.nrrd)
+foreach(method freq cubic)
+  fovea_golden(resample_chest_${method} resample-iso ${CHEST} --spacing 24.375,24.375,2.5 --method ${method}
+               --plan estimate --compress RTOL 1e-5 ATOL 0.05)
+  fovea_golden(resample_pd_oblique_${method} resample-iso ${PD} --spacing 13.75,13.75,2.5 --method ${method}
+               --plan estimate --compress RTOL 1e-5 ATOL 0.05)
+endforeach()
 
 # --- Bad input: exit 1 (or 2 for usage), one line on stderr, nothing lost ---
 set(NRRD_HEAD "NRRD0004\ntype: float\ndimension: 3\nencoding: raw\nendian: little\n")
@@ -42,6 +62,13 @@ file(MAKE_DIRECTORY ${BAD}/a-folder.nrrd)
 # fovea_expect_failure(NAME CODE REGEX [INPUT file] [OUTPUT file] COMMAND tool args...)
 function(fovea_expect_failure name code regex)
   cmake_parse_arguments(F "" "INPUT;OUTPUT" "COMMAND" ${ARGN})
+  # Each case writes into its own folder: parallel cases must not see each other's temporary files.
+  set(own ${WORK}/fail-${name})
+  file(MAKE_DIRECTORY ${own})
+  list(TRANSFORM F_COMMAND REPLACE "^${OUT}$" "${own}/out.nrrd")
+  if(F_OUTPUT STREQUAL OUT)
+    set(F_OUTPUT ${own}/out.nrrd)
+  endif()
   list(GET F_COMMAND 0 tool)
   list(REMOVE_AT F_COMMAND 0)
   string(REPLACE ";" "|" command "${BIN}/${tool};${F_COMMAND}")
@@ -94,7 +121,16 @@ fovea_expect_failure(output-folder-missing 1 "out.nrrd: output folder .*/no-such
   INPUT ${WORK}/input.nrrd COMMAND volume-convert ${WORK}/input.nrrd -o ${WORK}/no-such-folder/out.nrrd)
 fovea_expect_failure(phantom-output-folder-missing 1 "output folder .* does not exist$"
   COMMAND phantom head --size 8 -o ${WORK}/no-such-folder/head.nrrd)
+file(WRITE ${BAD}/nan.nrrd "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 2 3\nencoding: ascii\n\n1 2 3 4 5 nan 7 8 9 10 inf 12\n")
+fovea_expect_failure(nan-input 1 "nan.nrrd: 2 NaN/Inf samples \\(first at index 1,0,1\\); --nan zero replaces them$"
+  INPUT ${BAD}/nan.nrrd OUTPUT ${OUT} COMMAND resample-iso ${BAD}/nan.nrrd -o ${OUT} --spacing 1,1,0.5)
 # Usage errors: exit 2.
+fovea_expect_failure(resample-two-grid-options 2 "give at most one of spacing, factor, size and like"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 --factor 2)
+fovea_expect_failure(resample-forced-fftw-on-odd-grid 2 "--fft fftw: the output grid .* is not an FFT grid"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --factor 1.37 --fft fftw)
+fovea_expect_failure(resample-like-rotated 2 "direction differs from the input's"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --like ${PD})
 fovea_expect_failure(unknown-option 2 "^volume-convert: .*--speling.*\\(see --help\\)$"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND volume-convert ${WORK}/input.nrrd -o ${OUT} --speling 3)
 fovea_expect_failure(bad-pixel-type 2 "--type: expected one of float, double"
@@ -122,6 +158,22 @@ add_test(NAME "pipe: phantom to volume-info"
   COMMAND sh -c "\"${BIN}/phantom\" marschner-lobb --size 9,8,7 -o - | \"${BIN}/volume-info\" - --json")
 set_tests_properties("pipe: phantom to volume-info" PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "\"size\": \\[[ \n]*9,[ \n]*8,[ \n]*7[ \n]*\\]")
+
+add_test(NAME "resample: --nan zero replaces NaN/Inf"
+  COMMAND sh -c "\"${BIN}/resample-iso\" \"${BAD}/nan.nrrd\" -o - --nan zero --method linear --spacing 1,1,0.5 | \"${BIN}/volume-info\" -")
+set_tests_properties("resample: --nan zero replaces NaN/Inf" PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "size: +2 2 6\n")
+add_test(NAME "resample: int16 output of a CT, clamped to the input range"
+  COMMAND sh -c "\"${BIN}/resample-iso\" \"${CHEST}\" -o - --spacing 6,6,2 --type int16 --clamp | \"${BIN}/volume-info\" -")
+set_tests_properties("resample: int16 output of a CT, clamped to the input range" PROPERTIES LABELS "cli;shared"
+  PASS_REGULAR_EXPRESSION "pixel type:  int16\n.*range: +-3024 \\.\\. [0-9]+\n")
+add_test(NAME "resample: uint8 output warns how many samples were clamped"
+  COMMAND ${BIN}/resample-iso ${CHEST} -o ${WORK}/chest-u8.nrrd --spacing 12,12,5 --type uint8)
+set_tests_properties("resample: uint8 output warns how many samples were clamped" PROPERTIES LABELS "cli;shared"
+  PASS_REGULAR_EXPRESSION "warning: .*chest-u8.nrrd: [0-9]+ of [0-9]+ samples were outside the uint8 range")
+add_test(NAME "resample: periodic boundary on a CT with a strong end-to-end step warns"
+  COMMAND ${BIN}/resample-iso ${CHEST} -o ${WORK}/chest-periodic.nrrd --spacing 12,12,5 --boundary periodic)
+set_tests_properties("resample: periodic boundary on a CT with a strong end-to-end step warns" PROPERTIES LABELS "cli;shared"
+  PASS_REGULAR_EXPRESSION "warning: axis 2 has a strong step between its first and last samples")
 
 # --- Reports and the common options ---
 add_test(NAME "report: phantom --report has parameters, geometry, stages, peak memory"
