@@ -2,5 +2,7 @@
 add_library(fovea_fvr STATIC
   phantoms.cpp
   detector.cpp
+  volume_spectrum.cpp
+  projection.cpp
 )
 target_link_libraries(fovea_fvr PUBLIC fovea_resample)

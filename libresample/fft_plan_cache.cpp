@@ -130,6 +130,15 @@ const char* rigor_name(Rigor rigor) {
     return "?";
 }
 
+std::size_t fast_length(std::size_t target) {
+    for (std::size_t n = std::max<std::size_t>(target, 1);; ++n) {
+        std::size_t r = n;
+        for (std::size_t f : {2, 3, 5, 7})
+            while (r % f == 0) r /= f;
+        if (r == 1) return n;
+    }
+}
+
 std::size_t half_length(std::size_t n) { return n / 2 + 1; }
 
 Index3 half_shape(const Index3& real_shape, int axis) {

@@ -55,6 +55,9 @@ struct Layout {
     auto operator<=>(const Layout&) const = default;
 };
 
+// Smallest length >= target whose prime factors are 2, 3, 5 and 7 (FFTW's fast sizes).
+std::size_t fast_length(std::size_t target);
+
 // n/2+1: complex length of a real length n after r2c.
 std::size_t half_length(std::size_t n);
 // Shape of the complex half spectrum of an r2c along `axis` of an x-fastest

@@ -17,16 +17,6 @@ std::complex<double> chirp(double alpha_over_p, double k) {
     return std::polar(1.0, 2.0 * pi * turns);
 }
 
-// Smallest n >= target whose factors are 2, 3, 5, 7 (FFTW's fast sizes).
-std::size_t fast_length(std::size_t target) {
-    for (std::size_t n = std::max<std::size_t>(target, 1);; ++n) {
-        std::size_t r = n;
-        for (std::size_t f : {2, 3, 5, 7})
-            while (r % f == 0) r /= f;
-        if (r == 1) return n;
-    }
-}
-
 double window_weight(SpectralWindow w, double k, double edge) {
     const double x = k / edge;
     switch (w) {
@@ -131,7 +121,7 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
     if (options.path == FftPath::fftw && !fft_grid)
         throw std::invalid_argument("--fft fftw: the output grid (step " + std::to_string(alpha) + " samples, period " +
                                     std::to_string(period_) + ") is not an FFT grid; use chirpz or auto");
-    if (use_chirpz) chirp_length_ = fast_length(kept_ + n);
+    if (use_chirpz) chirp_length_ = fft::fast_length(kept_ + n);
     else grid_length_ = std::size_t(l_round);
 
     const std::size_t longest = std::max({period_, evaluation_length(), n});

@@ -45,6 +45,20 @@ foreach(method freq cubic)
                --plan estimate --compress RTOL 1e-5 ATOL 0.05)
 endforeach()
 
+# fvr-project on the head phantom (made by the fixture below) and on the real head CT.
+add_test(NAME "cli fixture: head phantom 32"
+  COMMAND ${BIN}/phantom head --size 32 --spacing 2 -o ${WORK}/head32.nrrd)
+set_tests_properties("cli fixture: head phantom 32" PROPERTIES FIXTURES_SETUP head32 LABELS cli)
+foreach(interp linear cubic)
+  fovea_golden(fvr_head32_oblique_${interp} fvr-project ${WORK}/head32.nrrd --direction 1,2,3 --interp ${interp} --plan estimate
+               RTOL 1e-4 ATOL 1e-2)
+  set_tests_properties("golden: fvr_head32_oblique_${interp}" PROPERTIES FIXTURES_REQUIRED head32)
+endforeach()
+fovea_golden(fvr_head32_raysum_turntable4 fvr-project ${WORK}/head32.nrrd --method raysum --views 4 --detector 40,30)
+set_tests_properties("golden: fvr_head32_raysum_turntable4" PROPERTIES FIXTURES_REQUIRED head32)
+fovea_golden(fvr_ct_head_lateral_64 fvr-project ${FOVEA_SHARED_DATA}/ct_head_promed0051.nrrd --view 90,0 --offset 1024
+             --detector 64 --pixel 6 --plan estimate --compress RTOL 1e-4 ATOL 1.0)
+
 # --- Bad input: exit 1 (or 2 for usage), one line on stderr, nothing lost ---
 set(NRRD_HEAD "NRRD0004\ntype: float\ndimension: 3\nencoding: raw\nendian: little\n")
 file(WRITE ${BAD}/garbage.nrrd "this is not a volume\n")
@@ -124,6 +138,10 @@ fovea_expect_failure(phantom-output-folder-missing 1 "output folder .* does not 
 file(WRITE ${BAD}/nan.nrrd "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 2 3\nencoding: ascii\n\n1 2 3 4 5 nan 7 8 9 10 inf 12\n")
 fovea_expect_failure(nan-input 1 "nan.nrrd: 2 NaN/Inf samples \\(first at index 1,0,1\\); --nan zero replaces them$"
   INPUT ${BAD}/nan.nrrd OUTPUT ${OUT} COMMAND resample-iso ${BAD}/nan.nrrd -o ${OUT} --spacing 1,1,0.5)
+fovea_expect_failure(fvr-up-parallel-to-direction 2 "--direction/--view/--up/--detector/--pixel: "
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fvr-project ${WORK}/input.nrrd -o ${OUT} --direction 0,0,1 --up 0,0,2)
+fovea_expect_failure(fvr-direction-and-view 2 "--direction and --view: give one of them"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fvr-project ${WORK}/input.nrrd -o ${OUT} --direction 0,0,1 --view 10,0)
 # Usage errors: exit 2.
 fovea_expect_failure(resample-two-grid-options 2 "give at most one of spacing, factor, size and like"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 --factor 2)

@@ -1,0 +1,197 @@
+#include "libfvr/projection.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "libresample/parallel_for.hpp"
+
+namespace fovea {
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+double half_diagonal(const Geometry& g) {
+    double sum = 0.0;
+    for (int a = 0; a < 3; ++a) sum += std::pow(double(g.size[a]) * g.spacing[a], 2);
+    return 0.5 * std::sqrt(sum);
+}
+
+// Smallest fast FFT length (in pixels) holding the detector span [0, count) and the
+// object's projection [centre - radius, centre + radius] (in pixels) without overlap of
+// a periodic copy, and at least `minimum` pixels.
+std::size_t wrap_free_length(std::size_t count, double centre, double radius, double minimum) {
+    const double low = std::min(0.0, centre - radius), high = std::max(double(count), centre + radius + 1.0);
+    return fft::fast_length(std::size_t(std::ceil(std::max(high - low, minimum))));
+}
+
+}  // namespace
+
+Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double oversample, fft::PlanCache& plans, int threads,
+                       FourierProjectionInfo* info) {
+    if (!(oversample >= 1.0)) throw std::invalid_argument("oversample: expected >= 1");
+    const double p = det.pixel_mm;
+    const Vec3 p00 = det.pixel_position(0, 0);
+    const Vec3 vc = s.geometry.centre();
+    const double radius = half_diagonal(s.geometry) / p;
+    double largest_side = 0.0;
+    for (int a = 0; a < 3; ++a) largest_side = std::max(largest_side, double(s.geometry.size[a]) * s.geometry.spacing[a]);
+    const std::size_t wf = wrap_free_length(det.width, dot(vc - p00, det.axis_x) / p, radius, oversample * largest_side / p);
+    const std::size_t hf = wrap_free_length(det.height, dot(vc - p00, det.axis_y) / p, radius, oversample * largest_side / p);
+    if (info) *info = {wf, hf};
+
+    const std::size_t hw = wf / 2 + 1;
+    fft::ComplexVector plane(hw * hf);
+    const double dxi = 1.0 / (double(wf) * p), deta = 1.0 / (double(hf) * p);
+    // Phase to the image grid's origin (pixel 0,0) and the 2-D inverse FT's frequency step.
+    const Vec3 to_image = p00 - s.shifted_origin();
+    const Kernel kernel = s.kernel();
+    const int taps = s.options.interp == SpectrumInterp::linear ? 2 : 4;
+    const double voxel =
+        s.geometry.spacing[0] * s.geometry.spacing[1] * s.geometry.spacing[2] * std::abs(determinant(s.geometry.direction));
+    const Vec3 bin_dx = s.bin_of(dxi * det.axis_x), bin_dy = s.bin_of(deta * det.axis_y);
+
+    parallel_for(hf, threads, [&](std::size_t row) {
+        const std::ptrdiff_t n = row <= hf / 2 ? std::ptrdiff_t(row) : std::ptrdiff_t(row) - std::ptrdiff_t(hf);
+        for (std::size_t m = 0; m < hw; ++m) {
+            const Vec3 q = (double(m) * dxi) * det.axis_x + (double(n) * deta) * det.axis_y;
+            const Vec3 b = double(m) * bin_dx + double(n) * bin_dy;
+            std::ptrdiff_t first[3];
+            double w[3][4];
+            for (int a = 0; a < 3; ++a) {
+                first[a] = std::ptrdiff_t(std::floor(b[a])) - (taps / 2 - 1);
+                for (int t = 0; t < taps; ++t) w[a][t] = kernel.value(b[a] - double(first[a] + t));
+            }
+            std::complex<double> sum = 0.0;
+            for (int tz = 0; tz < taps; ++tz)
+                for (int ty = 0; ty < taps; ++ty) {
+                    const double wyz = w[1][ty] * w[2][tz];
+                    if (wyz == 0.0) continue;
+                    for (int tx = 0; tx < taps; ++tx)
+                        sum += (w[0][tx] * wyz) * std::complex<double>(s.bin(first[0] + tx, first[1] + ty, first[2] + tz));
+                }
+            const std::complex<double> g = sum * std::polar(voxel * dxi * deta, 2.0 * pi * dot(q, to_image));
+            plane[m + hw * row] = fft::Complex(g);
+        }
+    });
+    AlignedVector<float> image(wf * hf);
+    plans.c2r_2d(wf, hf).execute(plane.data(), image.data());
+
+    Volume out(det.geometry());
+    for (std::size_t j = 0; j < det.height; ++j)
+        std::copy_n(image.data() + j * wf, det.width, out.samples.data() + j * det.width);
+    return out;
+}
+
+Volume project_raysum(const Volume& v, const Detector& det, double step_mm, int threads) {
+    if (!(step_mm > 0.0)) throw std::invalid_argument("raysum step must be > 0");
+    const Geometry& g = v.geometry;
+    const Mat3 to_index = inverse(multiply(g.direction, Mat3{{{g.spacing[0], 0, 0}, {0, g.spacing[1], 0}, {0, 0, g.spacing[2]}}}));
+    const Vec3 di = multiply(to_index, det.direction);
+    const Index3& n = g.size;
+    auto sample = [&](const Vec3& x) {
+        // Trilinear with zeros outside the grid.
+        double f[3];
+        std::ptrdiff_t i0[3];
+        for (int a = 0; a < 3; ++a) {
+            const double fl = std::floor(x[a]);
+            i0[a] = std::ptrdiff_t(fl);
+            f[a] = x[a] - fl;
+        }
+        double acc = 0.0;
+        for (int dz = 0; dz < 2; ++dz) {
+            const std::ptrdiff_t k = i0[2] + dz;
+            if (k < 0 || k >= std::ptrdiff_t(n[2])) continue;
+            const double wz = dz ? f[2] : 1.0 - f[2];
+            for (int dy = 0; dy < 2; ++dy) {
+                const std::ptrdiff_t j = i0[1] + dy;
+                if (j < 0 || j >= std::ptrdiff_t(n[1])) continue;
+                const double wy = wz * (dy ? f[1] : 1.0 - f[1]);
+                for (int dx = 0; dx < 2; ++dx) {
+                    const std::ptrdiff_t i = i0[0] + dx;
+                    if (i < 0 || i >= std::ptrdiff_t(n[0])) continue;
+                    acc += wy * (dx ? f[0] : 1.0 - f[0]) * double(v.at(std::size_t(i), std::size_t(j), std::size_t(k)));
+                }
+            }
+        }
+        return acc;
+    };
+    Volume out(det.geometry());
+    parallel_for(det.height, threads, [&](std::size_t row) {
+        for (std::size_t col = 0; col < det.width; ++col) {
+            const Vec3 x0 = multiply(to_index, det.pixel_position(double(col), double(row)) - g.origin);
+            // Parameter range (mm) where the ray is within one voxel of the grid (the trilinear support).
+            double t_low = -1e300, t_high = 1e300;
+            bool misses = false;
+            for (int a = 0; a < 3; ++a) {
+                const double lo = -1.0, hi = double(n[a]);
+                if (std::abs(di[a]) < 1e-15) {
+                    if (x0[a] <= lo || x0[a] >= hi) misses = true;
+                    continue;
+                }
+                double t1 = (lo - x0[a]) / di[a], t2 = (hi - x0[a]) / di[a];
+                if (t1 > t2) std::swap(t1, t2);
+                t_low = std::max(t_low, t1);
+                t_high = std::min(t_high, t2);
+            }
+            double sum = 0.0;
+            if (!misses && t_high > t_low) {
+                const std::size_t steps = std::size_t(std::ceil((t_high - t_low) / step_mm));
+                const double h = (t_high - t_low) / double(steps);
+                for (std::size_t s = 0; s < steps; ++s) sum += sample(x0 + (t_low + (double(s) + 0.5) * h) * di);
+                sum *= h;
+            }
+            out.at(col, row, 0) = float(sum);
+        }
+    });
+    return out;
+}
+
+void zero_outside_volume(Volume& image, const Detector& det, const Geometry& g) {
+    const Mat3 to_index = inverse(multiply(g.direction, Mat3{{{g.spacing[0], 0, 0}, {0, g.spacing[1], 0}, {0, 0, g.spacing[2]}}}));
+    const Vec3 di = multiply(to_index, det.direction);
+    for (std::size_t row = 0; row < det.height; ++row)
+        for (std::size_t col = 0; col < det.width; ++col) {
+            const Vec3 x0 = multiply(to_index, det.pixel_position(double(col), double(row)) - g.origin);
+            double t_low = -1e300, t_high = 1e300;
+            for (int a = 0; a < 3; ++a) {
+                const double lo = -0.5, hi = double(g.size[a]) - 0.5;
+                if (std::abs(di[a]) < 1e-15) {
+                    if (x0[a] < lo || x0[a] > hi) t_high = -1e300;
+                    continue;
+                }
+                double t1 = (lo - x0[a]) / di[a], t2 = (hi - x0[a]) / di[a];
+                if (t1 > t2) std::swap(t1, t2);
+                t_low = std::max(t_low, t1);
+                t_high = std::min(t_high, t2);
+            }
+            if (!(t_high >= t_low)) image.at(col, row, 0) = 0.0f;
+        }
+}
+
+Vec3 view_direction(double azimuth_deg, double elevation_deg) {
+    const double az = azimuth_deg * pi / 180.0, el = elevation_deg * pi / 180.0;
+    return {std::cos(el) * std::sin(az), std::cos(el) * std::cos(az), -std::sin(el)};
+}
+
+std::vector<Vec3> turntable(const Vec3& first, const Vec3& up_in, std::size_t count) {
+    const Vec3 k = normalized(up_in);
+    std::vector<Vec3> out;
+    for (std::size_t i = 0; i < count; ++i) {
+        const double a = 2.0 * pi * double(i) / double(count);
+        // Rodrigues' rotation of `first` about k by angle a.
+        const Vec3 r = std::cos(a) * first + std::sin(a) * cross(k, first) + ((1.0 - std::cos(a)) * dot(k, first)) * k;
+        out.push_back(normalized(r));
+    }
+    return out;
+}
+
+Detector default_detector(const Geometry& g, const Vec3& direction, std::optional<Vec3> up, std::optional<std::size_t> width,
+                          std::optional<std::size_t> height, std::optional<double> pixel_mm) {
+    const double pixel = pixel_mm.value_or(std::min({g.spacing[0], g.spacing[1], g.spacing[2]}));
+    const std::size_t cover = std::size_t(std::ceil(2.0 * half_diagonal(g) / pixel));
+    const std::size_t w = width.value_or(cover);
+    return make_detector(direction, up, w, height.value_or(width ? w : cover), pixel, g.centre());
+}
+
+}  // namespace fovea

@@ -1,0 +1,49 @@
+#pragma once
+// X-ray projections (line integrals, intensity x mm) of a volume onto a
+// parallel-beam detector (DESIGN.md 4.4): by the Fourier slice theorem from a
+// precomputed spectrum, or by a spatial ray sum as the reference.
+#include <optional>
+#include <vector>
+
+#include "libfvr/detector.hpp"
+#include "libfvr/volume_spectrum.hpp"
+
+namespace fovea {
+
+struct FourierProjectionInfo {
+    std::size_t fft_width = 0, fft_height = 0;  // the 2-D inverse FFT actually used
+};
+
+// One view: the slice of the spectrum perpendicular to the detector direction,
+// sampled on the half plane of a (W' x H') grid, inverse 2-D FFT (c2r), crop.
+// W'H' are the smallest fast FFT sizes that hold the detector and the volume's
+// projected extent without wrap-around, and at least `oversample` times the
+// volume's largest side (the slice step F0/oversample of [W&R]).
+// `plans` should be single-threaded: views parallelise over slice rows.
+Volume project_fourier(const VolumeSpectrum& spectrum, const Detector& detector, double oversample, fft::PlanCache& plans,
+                       int threads, FourierProjectionInfo* info = nullptr);
+
+// Ray-driven line integrals: trilinear samples (zero outside the grid) every
+// `step_mm` along each ray through the pixel centre, summed times the step.
+Volume project_raysum(const Volume& v, const Detector& detector, double step_mm, int threads);
+
+// Sets pixels whose ray misses the volume's box (within half a voxel) to 0:
+// their true line integral is 0, and in Fourier projections that is where
+// aliasing replicas of the volume land.
+void zero_outside_volume(Volume& image, const Detector& detector, const Geometry& volume);
+
+// Viewing direction for azimuth / elevation in degrees (documented convention):
+// d = (cos el sin az, cos el cos az, -sin el) in LPS: az 0 = frontal (rays
+// anterior to posterior), az 90 = lateral (rays right to left), el 90 = from
+// above (superior to inferior).
+Vec3 view_direction(double azimuth_deg, double elevation_deg);
+
+// `count` directions turning `first` about `up` by 360/count degrees each.
+std::vector<Vec3> turntable(const Vec3& first, const Vec3& up, std::size_t count);
+
+// Default detector for a volume: pixel = smallest spacing, square, covering the
+// volume's diagonal, centred on the volume centre.
+Detector default_detector(const Geometry& g, const Vec3& direction, std::optional<Vec3> up,
+                          std::optional<std::size_t> width, std::optional<std::size_t> height, std::optional<double> pixel_mm);
+
+}  // namespace fovea
