@@ -50,12 +50,19 @@ Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double over
     const double voxel =
         s.geometry.spacing[0] * s.geometry.spacing[1] * s.geometry.spacing[2] * std::abs(determinant(s.geometry.direction));
     const Vec3 bin_dx = s.bin_of(dxi * det.axis_x), bin_dy = s.bin_of(deta * det.axis_y);
+    const Vec3 nyquist{0.5 * double(s.padded[0]), 0.5 * double(s.padded[1]), 0.5 * double(s.padded[2])};
 
     parallel_for(hf, threads, [&](std::size_t row) {
         const std::ptrdiff_t n = row <= hf / 2 ? std::ptrdiff_t(row) : std::ptrdiff_t(row) - std::ptrdiff_t(hf);
         for (std::size_t m = 0; m < hw; ++m) {
             const Vec3 q = (double(m) * dxi) * det.axis_x + (double(n) * deta) * det.axis_y;
             const Vec3 b = double(m) * bin_dx + double(n) * bin_dy;
+            // Beyond the volume's Nyquist frequency the sampled volume has no content; the
+            // periodic DFT would hand back aliased replicas there.
+            if (std::abs(b[0]) > nyquist[0] || std::abs(b[1]) > nyquist[1] || std::abs(b[2]) > nyquist[2]) {
+                plane[m + hw * row] = fft::Complex(0.0f);
+                continue;
+            }
             std::ptrdiff_t first[3];
             double w[3][4];
             for (int a = 0; a < 3; ++a) {

@@ -13,6 +13,7 @@ add_executable(fovea_unit_tests
   test_files.cpp
   test_resample.cpp
   test_kernels.cpp
+  test_projection.cpp
 )
 target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
 catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " PROPERTIES LABELS unit)
