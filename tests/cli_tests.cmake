@@ -142,6 +142,21 @@ fovea_expect_failure(fvr-up-parallel-to-direction 2 "--direction/--view/--up/--d
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fvr-project ${WORK}/input.nrrd -o ${OUT} --direction 0,0,1 --up 0,0,2)
 fovea_expect_failure(fvr-direction-and-view 2 "--direction and --view: give one of them"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fvr-project ${WORK}/input.nrrd -o ${OUT} --direction 0,0,1 --view 10,0)
+# The spectrum cache: made once, then refused for other parameters, other data, or garbage.
+add_test(NAME "cli fixture: spectrum cache"
+  COMMAND ${CMAKE_COMMAND} -DFVR=${BIN}/fvr-project -DCOMPARE=$<TARGET_FILE:golden-compare> -DWORK=${WORK}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_spectrum_cache.cmake)
+set_tests_properties("cli fixture: spectrum cache" PROPERTIES FIXTURES_SETUP spectrum_cache FIXTURES_REQUIRED head32 LABELS cli)
+file(WRITE ${BAD}/garbage.spec "FOVEA-SPECTRUM 0\n{}\n")
+fovea_expect_failure(spectrum-cache-other-parameters 1 "head32.spec: spectrum cache was made with other parameters"
+  INPUT ${WORK}/head32.spec OUTPUT ${OUT} COMMAND fvr-project ${WORK}/head32.nrrd -o ${OUT} --spectrum-cache ${WORK}/head32.spec --pad 0.5)
+fovea_expect_failure(spectrum-cache-other-data 1 "head32.spec: spectrum cache was made from other data"
+  INPUT ${WORK}/head32.spec OUTPUT ${OUT} COMMAND fvr-project ${WORK}/input.nrrd -o ${OUT} --spectrum-cache ${WORK}/head32.spec --quiet)
+fovea_expect_failure(spectrum-cache-garbage 1 "garbage.spec: not a fovea spectrum cache \\(bad magic\\)$"
+  INPUT ${BAD}/garbage.spec OUTPUT ${OUT} COMMAND fvr-project ${WORK}/input.nrrd -o ${OUT} --spectrum-cache ${BAD}/garbage.spec --quiet)
+foreach(case spectrum-cache-other-parameters spectrum-cache-other-data)
+  set_tests_properties("bad input: ${case}" PROPERTIES FIXTURES_REQUIRED "cli_input;head32;spectrum_cache")
+endforeach()
 # Usage errors: exit 2.
 fovea_expect_failure(resample-two-grid-options 2 "give at most one of spacing, factor, size and like"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 --factor 2)

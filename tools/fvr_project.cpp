@@ -9,6 +9,7 @@
 #include "tools/common/files.hpp"
 #include "tools/common/tool.hpp"
 #include "tools/image_io/image_io.hpp"
+#include "tools/spectrum_cache.hpp"
 #include "tools/volume_io/volume_io.hpp"
 
 namespace {
@@ -28,6 +29,8 @@ struct Options {
     bool premultiply = false;
     std::optional<double> raysum_step;
     double offset = 0.0;
+    std::string spectrum_cache;
+    std::string spectrum_encoding = "float";
     bool keep_outside = false;
     io::VolumeOutputOptions volume_out;
     io::ImageOutputOptions image_out;
@@ -75,7 +78,7 @@ void warn_about_border(ToolContext& ctx, const Volume& v, const std::string& fil
 }
 
 void run(ToolContext& ctx, const Options& opt) {
-    files::check_output_path(opt.output, {opt.input});
+    files::check_output_path(opt.output, {opt.input, opt.spectrum_cache});
     io::check_image_or_volume_path(opt.output);
     if (!opt.direction.empty() && !opt.view.empty()) throw UsageError("--direction and --view: give one of them");
     if (opt.views < 1) throw UsageError("--views: expected >= 1");
@@ -133,8 +136,26 @@ void run(ToolContext& ctx, const Options& opt) {
         so.interp = parse_spectrum_interp(opt.interp);
         so.premultiply = opt.premultiply;
         const VolumeSpectrum spectrum = [&] {
+            if (!opt.spectrum_cache.empty()) {
+                auto stage = ctx.stage("spectrum cache read");
+                if (auto cached = io::load_spectrum_cache(opt.spectrum_cache, volume, so)) {
+                    ctx.report_extra()["spectrum_cache"] = "used";
+                    return std::move(*cached);
+                }
+            }
             auto stage = ctx.stage("spectrum");
-            return compute_spectrum(volume, so, ctx.plans(ctx.threads()), ctx.threads());
+            VolumeSpectrum computed = compute_spectrum(volume, so, ctx.plans(ctx.threads()), ctx.threads());
+            if (!opt.spectrum_cache.empty()) {
+                const auto encoding = opt.spectrum_encoding == "int16" ? io::SpectrumEncoding::int16 : io::SpectrumEncoding::float32;
+                const double error = io::save_spectrum_cache(opt.spectrum_cache, computed, volume, encoding);
+                ctx.report_extra()["spectrum_cache"] = "written";
+                ctx.report_extra()["spectrum_quantisation_error"] = error;
+                if (encoding == io::SpectrumEncoding::int16) {
+                    // Later runs read the quantised bins: use them now too, so every run gives the same image.
+                    if (auto cached = io::load_spectrum_cache(opt.spectrum_cache, volume, so)) return std::move(*cached);
+                }
+            }
+            return computed;
         }();
         ctx.report_extra()["padded_size"] = spectrum.padded;
         auto stage = ctx.stage("views");
@@ -207,6 +228,12 @@ int main(int argc, char** argv) {
     params.add("offset", opt.offset, "Add this to every sample before projecting (1024 makes CT air 0 in HU)").named("VALUE");
     params.add("keep-outside", opt.keep_outside,
                "fourier: keep the values of pixels whose rays miss the volume (aliasing replicas), instead of 0");
+    params.add("spectrum-cache", opt.spectrum_cache,
+               "fourier: keep the volume's padded spectrum in FILE; later runs on the same volume and parameters skip the "
+               "3-D FFT (a cache from other data or parameters is refused)")
+        .named("FILE");
+    params.add("spectrum-encoding", opt.spectrum_encoding, "How --spectrum-cache stores bins (int16: one linear scale per volume)")
+        .one_of({"float", "int16"});
     io::add_volume_output_params(params, opt.volume_out);
     io::add_image_output_params(params, opt.image_out);
     const ToolInfo info{"fvr-project", "X-ray projection previews by Fourier volume rendering (or a spatial ray sum)",
