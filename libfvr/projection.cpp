@@ -11,6 +11,11 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
+std::ptrdiff_t wrap_index(std::ptrdiff_t k, std::ptrdiff_t n) {
+    const std::ptrdiff_t r = k % n;
+    return r < 0 ? r + n : r;
+}
+
 double half_diagonal(const Geometry& g) {
     double sum = 0.0;
     for (int a = 0; a < 3; ++a) sum += std::pow(double(g.size[a]) * g.spacing[a], 2);
@@ -51,6 +56,8 @@ Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double over
         s.geometry.spacing[0] * s.geometry.spacing[1] * s.geometry.spacing[2] * std::abs(determinant(s.geometry.direction));
     const Vec3 bin_dx = s.bin_of(dxi * det.axis_x), bin_dy = s.bin_of(deta * det.axis_y);
     const Vec3 nyquist{0.5 * double(s.padded[0]), 0.5 * double(s.padded[1]), 0.5 * double(s.padded[2])};
+    const std::ptrdiff_t stored_x = std::ptrdiff_t(s.padded[0] / 2 + 1), n1 = std::ptrdiff_t(s.padded[1]),
+                         n2 = std::ptrdiff_t(s.padded[2]);
 
     parallel_for(hf, threads, [&](std::size_t row) {
         const std::ptrdiff_t n = row <= hf / 2 ? std::ptrdiff_t(row) : std::ptrdiff_t(row) - std::ptrdiff_t(hf);
@@ -64,20 +71,35 @@ Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double over
                 continue;
             }
             std::ptrdiff_t first[3];
-            double w[3][4];
+            float w[3][4];
             for (int a = 0; a < 3; ++a) {
                 first[a] = std::ptrdiff_t(std::floor(b[a])) - (taps / 2 - 1);
-                for (int t = 0; t < taps; ++t) w[a][t] = kernel.value(b[a] - double(first[a] + t));
+                for (int t = 0; t < taps; ++t) w[a][t] = float(kernel.value(b[a] - double(first[a] + t)));
             }
-            std::complex<double> sum = 0.0;
-            for (int tz = 0; tz < taps; ++tz)
-                for (int ty = 0; ty < taps; ++ty) {
-                    const double wyz = w[1][ty] * w[2][tz];
-                    if (wyz == 0.0) continue;
-                    for (int tx = 0; tx < taps; ++tx)
-                        sum += (w[0][tx] * wyz) * std::complex<double>(s.bin(first[0] + tx, first[1] + ty, first[2] + tz));
+            std::complex<float> sum = 0.0f;
+            if (first[0] >= 0 && first[0] + taps <= stored_x) {
+                // All x taps in the stored half: wrap y and z once, then index directly.
+                std::size_t iy[4], iz[4];
+                for (int t = 0; t < taps; ++t) {
+                    iy[t] = std::size_t(wrap_index(first[1] + t, n1));
+                    iz[t] = std::size_t(wrap_index(first[2] + t, n2));
                 }
-            const std::complex<double> g = sum * std::polar(voxel * dxi * deta, 2.0 * pi * dot(q, to_image));
+                for (int tz = 0; tz < taps; ++tz)
+                    for (int ty = 0; ty < taps; ++ty) {
+                        const float wyz = w[1][ty] * w[2][tz];
+                        const fft::Complex* line = s.half.data() + std::size_t(first[0]) + std::size_t(stored_x) * (iy[ty] + std::size_t(n1) * iz[tz]);
+                        std::complex<float> partial = 0.0f;
+                        for (int tx = 0; tx < taps; ++tx) partial += w[0][tx] * line[tx];
+                        sum += wyz * partial;
+                    }
+            } else {
+                for (int tz = 0; tz < taps; ++tz)
+                    for (int ty = 0; ty < taps; ++ty) {
+                        const float wyz = w[1][ty] * w[2][tz];
+                        for (int tx = 0; tx < taps; ++tx) sum += (w[0][tx] * wyz) * s.bin(first[0] + tx, first[1] + ty, first[2] + tz);
+                    }
+            }
+            const std::complex<double> g = std::complex<double>(sum) * std::polar(voxel * dxi * deta, 2.0 * pi * dot(q, to_image));
             plane[m + hw * row] = fft::Complex(g);
         }
     });
