@@ -24,7 +24,7 @@ struct Options {
     std::optional<double> pixel;
     std::string method = "fourier";
     double pad = 0.2;
-    std::string interp = "cubic";
+    std::string interp = "bspline3";
     double oversample = 2.0;
     bool premultiply = false;
     std::optional<double> raysum_step;
@@ -221,7 +221,10 @@ int main(int argc, char** argv) {
     params.add("method", opt.method, "fourier: Fourier volume rendering; raysum: spatial ray-driven line integrals")
         .one_of({"fourier", "raysum"});
     params.add("pad", opt.pad, "Zero padding as a fraction of each axis (0.2 with cubic, 1.0 with linear [W&R])").at_least(0.0).at_most(4.0);
-    params.add("interp", opt.interp, "Spectrum interpolation").one_of({"linear", "cubic", "bspline3"});
+    params.add("interp", opt.interp,
+               "Spectrum interpolation; bspline3 (prefiltered, no extra cost per view) measured about 2x more accurate than "
+               "cubic at 20 % padding (docs/benchmarks.md)")
+        .one_of({"linear", "cubic", "bspline3"});
     params.add("oversample", opt.oversample, "Slice sampling step F0/OVERSAMPLE: the 2-D FFT spans this many volume extents").at_least(1.0).at_most(8.0);
     params.add("premultiply", opt.premultiply, "Divide the volume by the kernel's spatial transform: removes dishing, raises aliasing");
     params.add("raysum-step", opt.raysum_step, "raysum: sample step along each ray in mm [default: half the smallest spacing]").named("MM");
