@@ -25,15 +25,16 @@ double half_diagonal(const Geometry& g) {
 // Smallest fast FFT length (in pixels) holding the detector span [0, count) and the
 // object's projection [centre - radius, centre + radius] (in pixels) without overlap of
 // a periodic copy, and at least `minimum` pixels.
-std::size_t wrap_free_length(std::size_t count, double centre, double radius, double minimum) {
+std::size_t wrap_free_length(std::size_t count, double centre, double radius, double minimum, std::size_t multiple) {
     const double low = std::min(0.0, centre - radius), high = std::max(double(count), centre + radius + 1.0);
-    return fft::fast_length(std::size_t(std::ceil(std::max(high - low, minimum))));
+    std::size_t n = fft::fast_length(std::size_t(std::ceil(std::max(high - low, minimum))));
+    while (n % multiple != 0) n = fft::fast_length(n + 1);
+    return n;
 }
 
 }  // namespace
 
-Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double oversample, fft::PlanCache& plans, int threads,
-                       FourierProjectionInfo* info) {
+SliceSpectrum extract_slice(const VolumeSpectrum& s, const Detector& det, double oversample, int threads, std::size_t multiple) {
     if (!(oversample >= 1.0)) throw std::invalid_argument("oversample: expected >= 1");
     const double p = det.pixel_mm;
     const Vec3 p00 = det.pixel_position(0, 0);
@@ -41,12 +42,13 @@ Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double over
     const double radius = half_diagonal(s.geometry) / p;
     double largest_side = 0.0;
     for (int a = 0; a < 3; ++a) largest_side = std::max(largest_side, double(s.geometry.size[a]) * s.geometry.spacing[a]);
-    const std::size_t wf = wrap_free_length(det.width, dot(vc - p00, det.axis_x) / p, radius, oversample * largest_side / p);
-    const std::size_t hf = wrap_free_length(det.height, dot(vc - p00, det.axis_y) / p, radius, oversample * largest_side / p);
-    if (info) *info = {wf, hf};
-
+    if (multiple < 1) throw std::invalid_argument("extract_slice: multiple must be >= 1");
+    const std::size_t wf = wrap_free_length(det.width, dot(vc - p00, det.axis_x) / p, radius, oversample * largest_side / p, multiple);
+    const std::size_t hf = wrap_free_length(det.height, dot(vc - p00, det.axis_y) / p, radius, oversample * largest_side / p, multiple);
+    SliceSpectrum slice{wf, hf, {}};
     const std::size_t hw = wf / 2 + 1;
-    fft::ComplexVector plane(hw * hf);
+    fft::ComplexVector& plane = slice.half;
+    plane.assign(hw * hf, fft::Complex(0.0f));
     const double dxi = 1.0 / (double(wf) * p), deta = 1.0 / (double(hf) * p);
     // Phase to the image grid's origin (pixel 0,0) and the 2-D inverse FT's frequency step.
     const Vec3 to_image = p00 - s.shifted_origin();
@@ -103,13 +105,24 @@ Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double over
             plane[m + hw * row] = fft::Complex(g);
         }
     });
-    AlignedVector<float> image(wf * hf);
-    plans.c2r_2d(wf, hf).execute(plane.data(), image.data());
+    return slice;
+}
 
+Volume slice_image(SliceSpectrum slice, const Detector& det, fft::PlanCache& plans) {
+    const std::size_t wf = slice.width, hf = slice.height;
+    AlignedVector<float> image(wf * hf);
+    plans.c2r_2d(wf, hf).execute(slice.half.data(), image.data());
     Volume out(det.geometry());
     for (std::size_t j = 0; j < det.height; ++j)
         std::copy_n(image.data() + j * wf, det.width, out.samples.data() + j * det.width);
     return out;
+}
+
+Volume project_fourier(const VolumeSpectrum& s, const Detector& det, double oversample, fft::PlanCache& plans, int threads,
+                       FourierProjectionInfo* info) {
+    SliceSpectrum slice = extract_slice(s, det, oversample, threads);
+    if (info) *info = {slice.width, slice.height};
+    return slice_image(std::move(slice), det, plans);
 }
 
 Volume project_raysum(const Volume& v, const Detector& det, double step_mm, int threads) {

@@ -14,6 +14,22 @@ struct FourierProjectionInfo {
     std::size_t fft_width = 0, fft_height = 0;  // the 2-D inverse FFT actually used
 };
 
+// The slice of the spectrum through the origin perpendicular to the detector
+// direction (Fourier slice theorem), sampled on the half plane of the 2-D DFT
+// of a periodic W' x H' image whose pixel (0,0) is the detector's pixel (0,0).
+// Values are scaled so that a c2r of `half` is the projection (intensity x mm).
+struct SliceSpectrum {
+    std::size_t width = 0, height = 0;  // W', H'
+    fft::ComplexVector half;            // (W'/2 + 1) x H', x fastest
+};
+
+// W' and H' are rounded up to fast FFT lengths that are multiples of `multiple`
+// (wavelet levels need 2^M); otherwise as described for project_fourier.
+SliceSpectrum extract_slice(const VolumeSpectrum& spectrum, const Detector& detector, double oversample, int threads,
+                            std::size_t multiple = 1);
+// The periodic image of a slice, cropped to the detector (the slice is consumed).
+Volume slice_image(SliceSpectrum slice, const Detector& detector, fft::PlanCache& plans);
+
 // One view: the slice of the spectrum perpendicular to the detector direction,
 // sampled on the half plane of a (W' x H') grid, inverse 2-D FFT (c2r), crop.
 // W'H' are the smallest fast FFT sizes that hold the detector and the volume's
