@@ -4,5 +4,6 @@ add_library(fovea_fvr STATIC
   detector.cpp
   volume_spectrum.cpp
   projection.cpp
+  fourier_wavelets.cpp
 )
 target_link_libraries(fovea_fvr PUBLIC fovea_resample)

@@ -14,6 +14,7 @@ add_executable(fovea_unit_tests
   test_resample.cpp
   test_kernels.cpp
   test_projection.cpp
+  test_wavelets.cpp
 )
 target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
 catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " PROPERTIES LABELS unit)
