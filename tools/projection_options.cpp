@@ -1,0 +1,126 @@
+#include "tools/projection_options.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "tools/common/errors.hpp"
+#include "tools/spectrum_cache.hpp"
+
+namespace fovea {
+namespace {
+
+Vec3 vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+
+}  // namespace
+
+void add_projection_params(cli::ParamTable& params, ProjectionOptions& opt) {
+    params.add("direction", opt.direction, "Ray direction (physical LPS) [default: --view 0,0, frontal]").list_of({3}).named("X,Y,Z");
+    params.add("view", opt.view,
+               "Azimuth,elevation in degrees: d = (cos el sin az, cos el cos az, -sin el); 0,0 frontal (rays anterior to "
+               "posterior), 90,0 lateral (right to left), 0,90 from above")
+        .list_of({2})
+        .named("AZ,EL");
+    params.add("up", opt.up, "Patient direction at the top of the image [default: superior; anterior for views along z]")
+        .list_of({3})
+        .named("X,Y,Z");
+    params.add("detector", opt.detector, "Detector pixels [default: covering the volume's diagonal]").list_of({1, 2}).named("W[,H]").at_least(1);
+    params.add("pixel", opt.pixel, "Detector pixel size in mm [default: the smallest voxel spacing]").named("MM");
+    params.add("pad", opt.pad, "Zero padding as a fraction of each axis (0.2 with cubic, 1.0 with linear [W&R])").at_least(0.0).at_most(4.0);
+    params.add("interp", opt.interp,
+               "Spectrum interpolation; bspline3 (prefiltered, no extra cost per view) measured about 2x more accurate than "
+               "cubic at 20 % padding (docs/benchmarks.md)")
+        .one_of({"linear", "cubic", "bspline3"});
+    params.add("oversample", opt.oversample, "Slice sampling step F0/OVERSAMPLE: the 2-D FFT spans this many volume extents").at_least(1.0).at_most(8.0);
+    params.add("premultiply", opt.premultiply, "Divide the volume by the kernel's spatial transform: removes dishing, raises aliasing");
+    params.add("offset", opt.offset, "Add this to every sample before projecting (1024 makes CT air 0 in HU)").named("VALUE");
+    params.add("spectrum-cache", opt.spectrum_cache,
+               "Keep the volume's padded spectrum in FILE; later runs on the same volume and parameters skip the 3-D FFT "
+               "(a cache from other data or parameters is refused)")
+        .named("FILE");
+    params.add("spectrum-encoding", opt.spectrum_encoding, "How --spectrum-cache stores bins (int16: one linear scale per volume)")
+        .one_of({"float", "int16"});
+}
+
+ViewRequest view_request(const ProjectionOptions& opt) {
+    if (!opt.direction.empty() && !opt.view.empty()) throw UsageError("--direction and --view: give one of them");
+    ViewRequest r{view_direction(0.0, 0.0), std::nullopt, std::nullopt, std::nullopt};
+    if (!opt.direction.empty()) r.direction = vec3(opt.direction);
+    if (!opt.view.empty()) r.direction = view_direction(opt.view[0], opt.view[1]);
+    if (!opt.up.empty()) r.up = vec3(opt.up);
+    if (!opt.detector.empty()) {
+        r.width = std::size_t(opt.detector[0]);
+        r.height = std::size_t(opt.detector.size() == 2 ? opt.detector[1] : opt.detector[0]);
+    }
+    try {
+        (void)make_detector(r.direction, r.up, 1, 1, 1.0, {0.0, 0.0, 0.0});
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("--direction/--view/--up/--detector/--pixel: ") + e.what());
+    }
+    return r;
+}
+
+Detector view_detector(const Geometry& g, const ViewRequest& view, const Vec3& direction, std::optional<Vec3> up,
+                       const ProjectionOptions& opt) {
+    try {
+        return default_detector(g, direction, up, view.width, view.height, opt.pixel);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("--direction/--view/--up/--detector/--pixel: ") + e.what());
+    }
+}
+
+// Projections treat everything outside the volume as 0; a border far from 0
+// (CT air at -1024 HU) projects as a bright box and aliases in Fourier views.
+void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& opt, const std::string& file) {
+    if (opt.offset != 0.0)
+        for (float& s : v.samples) s = float(double(s) + opt.offset);
+    const Index3& n = v.size();
+    double border = 0.0, range = 0.0;
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < n[2]; ++k)
+        for (std::size_t j = 0; j < n[1]; ++j)
+            for (std::size_t i = 0; i < n[0]; ++i) {
+                range = std::max(range, std::abs(double(v.at(i, j, k))));
+                if (i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2]) {
+                    border += v.at(i, j, k);
+                    ++count;
+                }
+            }
+    border /= double(count);
+    ctx.report_extra()["border_mean"] = border;
+    if (range > 0.0 && std::abs(border) > 0.25 * range) {
+        char text[200];
+        std::snprintf(text, sizeof text, "%s: the volume's border averages %.4g, far from 0: projections will show its box; "
+                      "for CT in HU use --offset 1024", file.c_str(), border);
+        ctx.warn(text);
+    }
+}
+
+VolumeSpectrum volume_spectrum(ToolContext& ctx, const Volume& volume, const ProjectionOptions& opt) {
+    SpectrumOptions so;
+    so.pad = opt.pad;
+    so.interp = parse_spectrum_interp(opt.interp);
+    so.premultiply = opt.premultiply;
+    if (!opt.spectrum_cache.empty()) {
+        auto stage = ctx.stage("spectrum cache read");
+        if (auto cached = io::load_spectrum_cache(opt.spectrum_cache, volume, so)) {
+            ctx.report_extra()["spectrum_cache"] = "used";
+            ctx.report_extra()["padded_size"] = cached->padded;
+            return std::move(*cached);
+        }
+    }
+    auto stage = ctx.stage("spectrum");
+    VolumeSpectrum computed = compute_spectrum(volume, so, ctx.plans(ctx.threads()), ctx.threads());
+    ctx.report_extra()["padded_size"] = computed.padded;
+    if (!opt.spectrum_cache.empty()) {
+        const auto encoding = opt.spectrum_encoding == "int16" ? io::SpectrumEncoding::int16 : io::SpectrumEncoding::float32;
+        const double error = io::save_spectrum_cache(opt.spectrum_cache, computed, volume, encoding);
+        ctx.report_extra()["spectrum_cache"] = "written";
+        ctx.report_extra()["spectrum_quantisation_error"] = error;
+        // Later runs read the quantised bins: use them now too, so every run gives the same image.
+        if (encoding == io::SpectrumEncoding::int16)
+            if (auto cached = io::load_spectrum_cache(opt.spectrum_cache, volume, so)) return std::move(*cached);
+    }
+    return computed;
+}
+
+}  // namespace fovea
