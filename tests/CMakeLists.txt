@@ -19,6 +19,11 @@ add_executable(fovea_unit_tests
 target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
 catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " PROPERTIES LABELS unit)
 
+# Tool-layer formats that need no ITK or OpenImageIO.
+add_executable(fovea_format_tests test_wavelet_stream.cpp)
+target_link_libraries(fovea_format_tests PRIVATE fovea_projection_tools Catch2::Catch2WithMain)
+catch_discover_tests(fovea_format_tests TEST_PREFIX "format: " PROPERTIES LABELS format)
+
 add_executable(fovea_io_tests test_volume_io.cpp)
 target_compile_definitions(fovea_io_tests PRIVATE FOVEA_SHARED_DATA="${FOVEA_SHARED_DATA}")
 target_link_libraries(fovea_io_tests PRIVATE fovea_volume_io Catch2::Catch2WithMain)

@@ -59,6 +59,14 @@ set_tests_properties("golden: fvr_head32_raysum_turntable4" PROPERTIES FIXTURES_
 fovea_golden(fvr_ct_head_lateral_64 fvr-project ${FOVEA_SHARED_DATA}/ct_head_promed0051.nrrd --view 90,0 --offset 1024
              --detector 64 --pixel 6 --plan estimate --compress RTOL 1e-4 ATOL 1.0)
 
+add_test(NAME "wavelet-preview: progressive levels, stream prefixes and the fvr-project image"
+  COMMAND ${CMAKE_COMMAND} -DWP=${BIN}/wavelet-preview -DFVR=${BIN}/fvr-project -DCOMPARE=$<TARGET_FILE:golden-compare>
+          -DWORK=${WORK} -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_wavelet_preview.cmake)
+set_tests_properties("wavelet-preview: progressive levels, stream prefixes and the fvr-project image" PROPERTIES
+  FIXTURES_REQUIRED head32 LABELS cli)
+fovea_golden(wavelet_head32_bspline2_L2 wavelet-preview --decode ${CMAKE_CURRENT_SOURCE_DIR}/golden/wavelet_head32.fws --level 2
+             RTOL 1e-4 ATOL 1e-2)
+
 # --- Bad input: exit 1 (or 2 for usage), one line on stderr, nothing lost ---
 set(NRRD_HEAD "NRRD0004\ntype: float\ndimension: 3\nencoding: raw\nendian: little\n")
 file(WRITE ${BAD}/garbage.nrrd "this is not a volume\n")
@@ -157,6 +165,14 @@ fovea_expect_failure(spectrum-cache-garbage 1 "garbage.spec: not a fovea spectru
 foreach(case spectrum-cache-other-parameters spectrum-cache-other-data)
   set_tests_properties("bad input: ${case}" PROPERTIES FIXTURES_REQUIRED "cli_input;head32;spectrum_cache")
 endforeach()
+file(WRITE ${BAD}/short.fws "FOVEAWS1")
+fovea_expect_failure(wavelet-stream-truncated-header 1 "short.fws: truncated stream header \\(8 bytes\\)$"
+  INPUT ${BAD}/short.fws OUTPUT ${OUT} COMMAND wavelet-preview --decode ${BAD}/short.fws -o ${OUT})
+fovea_expect_failure(wavelet-stream-bad-magic 1 "garbage.nrrd: not a fovea wavelet stream \\(bad magic\\)$"
+  INPUT ${BAD}/garbage.nrrd OUTPUT ${OUT} COMMAND wavelet-preview --decode ${BAD}/garbage.nrrd -o ${OUT})
+fovea_expect_failure(wavelet-too-many-levels 2 "--levels: 9 levels need longer sides"
+  OUTPUT ${OUT} COMMAND wavelet-preview ${WORK}/head32.nrrd -o ${OUT} --levels 9)
+set_tests_properties("bad input: wavelet-too-many-levels" PROPERTIES FIXTURES_REQUIRED "cli_input;head32")
 # Usage errors: exit 2.
 fovea_expect_failure(resample-two-grid-options 2 "give at most one of spacing, factor, size and like"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 --factor 2)

@@ -1,4 +1,6 @@
-// golden-compare RESULT GOLDEN [--rtol R] [--atol A]: the golden-file check.
+// golden-compare RESULT GOLDEN [--rtol R] [--atol A] [--rms-rtol Q] [--ignore-metadata]:
+// the golden-file check (and the comparison of two tools' outputs).
+// --rms-rtol: instead of per-sample tolerances, RMS(r - g) / RMS(g) <= Q.
 // Geometry must match (sizes exactly, spacing/origin/direction to 1e-9
 // relative: ITK writes "space directions" as spacing x direction in 17
 // digits), fovea_* metadata exactly, samples to |r - g| <= atol + rtol |g|.
@@ -21,11 +23,21 @@ int main(int argc, char** argv) {
         std::cerr << "usage: golden-compare RESULT GOLDEN [--rtol R] [--atol A]\n";
         return 2;
     }
-    double rtol = 1e-6, atol = 1e-6;
-    for (int i = 3; i + 1 < argc; i += 2) {
+    double rtol = 1e-6, atol = 1e-6, rms_rtol = -1.0;
+    bool ignore_metadata = false;
+    for (int i = 3; i < argc; ++i) {
         const std::string flag = argv[i];
-        if (flag == "--rtol") rtol = std::atof(argv[i + 1]);
-        else if (flag == "--atol") atol = std::atof(argv[i + 1]);
+        if (flag == "--ignore-metadata") {
+            ignore_metadata = true;
+            continue;
+        }
+        if (i + 1 >= argc) {
+            std::cerr << "golden-compare: " << flag << " needs a value\n";
+            return 2;
+        }
+        if (flag == "--rtol") rtol = std::atof(argv[++i]);
+        else if (flag == "--atol") atol = std::atof(argv[++i]);
+        else if (flag == "--rms-rtol") rms_rtol = std::atof(argv[++i]);
         else {
             std::cerr << "golden-compare: unknown flag " << flag << "\n";
             return 2;
@@ -48,10 +60,21 @@ int main(int argc, char** argv) {
             for (int c = 0; c < 3; ++c)
                 if (!close(r.direction[a][c], g.direction[a][c], 1e-9)) fail("direction differs");
         }
-        for (const auto& [key, value] : golden.volume.metadata)
+        for (const auto& [key, value] : ignore_metadata ? fovea::Metadata{} : golden.volume.metadata)
             if (key.rfind("fovea_", 0) == 0 && result.volume.metadata.count(key) == 0) fail("metadata " + key + " missing");
             else if (key.rfind("fovea_", 0) == 0 && result.volume.metadata.at(key) != value) fail("metadata " + key + " differs");
         if (failures) return 1;
+        if (rms_rtol >= 0.0) {
+            double diff = 0.0, ref = 0.0;
+            for (std::size_t i = 0; i < g.voxel_count(); ++i) {
+                const double d = double(result.volume.samples[i]) - double(golden.volume.samples[i]);
+                diff += d * d;
+                ref += double(golden.volume.samples[i]) * double(golden.volume.samples[i]);
+            }
+            const double relative = std::sqrt(diff / std::max(ref, 1e-300));
+            std::cout << "golden-compare: relative RMS difference " << relative << " (limit " << rms_rtol << ")\n";
+            return relative <= rms_rtol ? 0 : 1;
+        }
         double max_error = 0.0;
         std::size_t bad = 0, first_bad = 0;
         for (std::size_t i = 0; i < g.voxel_count(); ++i) {

@@ -1,0 +1,144 @@
+#include "tools/wavelet_stream.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "tools/common/errors.hpp"
+
+namespace fovea::io {
+namespace {
+
+using nlohmann::json;
+constexpr char magic[8] = {'F', 'O', 'V', 'E', 'A', 'W', 'S', '1'};
+
+json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+
+Vec3 vec_from(const json& j) {
+    if (!j.is_array() || j.size() != 3) throw json::type_error::create(302, "expected 3 numbers", &j);
+    return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+}  // namespace
+
+std::string StreamBand::name() const {
+    return (type == 0 ? "C" : "D") + std::to_string(level) + (type == 0 ? "" : "." + std::to_string(type));
+}
+
+StreamBand quantise_band(const std::vector<float>& c, std::size_t width, std::size_t height, std::size_t level, int type,
+                         double* max_error) {
+    StreamBand band{level, type, width, height, 1.0, std::vector<std::int16_t>(c.size())};
+    double largest = 0.0;
+    for (float v : c) largest = std::max(largest, double(std::abs(v)));
+    band.scale = largest > 0.0 ? largest / 32767.0 : 1.0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+        band.values[i] = std::int16_t(std::lround(double(c[i]) / band.scale));
+        worst = std::max(worst, std::abs(double(band.values[i]) * band.scale - double(c[i])));
+    }
+    if (max_error) *max_error = worst;
+    return band;
+}
+
+std::vector<float> dequantise(const StreamBand& band) {
+    std::vector<float> out(band.values.size());
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = float(double(band.values[i]) * band.scale);
+    return out;
+}
+
+std::string encode_stream(const WaveletStream& s) {
+    json bands = json::array();
+    for (const auto& b : s.bands)
+        bands.push_back({{"name", b.name()}, {"level", b.level}, {"type", b.type}, {"width", b.width}, {"height", b.height}, {"scale", b.scale}});
+    const Detector& d = s.detector;
+    const json header{{"wavelet", wavelet_name(s.wavelet)},
+                      {"levels", s.levels},
+                      {"width", s.width},
+                      {"height", s.height},
+                      {"detector",
+                       {{"width", d.width}, {"height", d.height}, {"pixel_mm", d.pixel_mm}, {"centre", vec_json(d.centre)},
+                        {"axis_x", vec_json(d.axis_x)}, {"axis_y", vec_json(d.axis_y)}, {"direction", vec_json(d.direction)}}},
+                      {"bands", bands}};
+    const std::string text = header.dump();
+    std::string out(magic, sizeof magic);
+    const std::uint32_t length = std::uint32_t(text.size());
+    for (int i = 0; i < 4; ++i) out.push_back(char((length >> (8 * i)) & 0xff));
+    out += text;
+    for (const auto& b : s.bands)
+        for (std::int16_t v : b.values) {
+            const auto u = std::uint16_t(v);
+            out.push_back(char(u & 0xff));
+            out.push_back(char(u >> 8));
+        }
+    return out;
+}
+
+DecodedPrefix decode_stream_prefix(const unsigned char* data, std::size_t size, const std::string& name) {
+    if (size < 12) throw InputError(name, "truncated stream header (" + std::to_string(size) + " bytes)");
+    if (std::memcmp(data, magic, sizeof magic) != 0) throw InputError(name, "not a fovea wavelet stream (bad magic)");
+    std::uint32_t length = 0;
+    for (int i = 0; i < 4; ++i) length |= std::uint32_t(data[8 + i]) << (8 * i);
+    if (length > size - 12) throw InputError(name, "truncated stream header (needs " + std::to_string(12 + std::size_t(length)) + " bytes)");
+    DecodedPrefix out;
+    WaveletStream& s = out.stream;
+    std::vector<StreamBand> expected;
+    try {
+        const json h = json::parse(reinterpret_cast<const char*>(data) + 12, reinterpret_cast<const char*>(data) + 12 + length);
+        s.wavelet = parse_wavelet(h.at("wavelet").get<std::string>());
+        s.levels = h.at("levels").get<std::size_t>();
+        s.width = h.at("width").get<std::size_t>();
+        s.height = h.at("height").get<std::size_t>();
+        const json& d = h.at("detector");
+        s.detector = make_detector(vec_from(d.at("direction")), std::nullopt, d.at("width").get<std::size_t>(),
+                                   d.at("height").get<std::size_t>(), d.at("pixel_mm").get<double>(), vec_from(d.at("centre")));
+        s.detector.axis_x = vec_from(d.at("axis_x"));
+        s.detector.axis_y = vec_from(d.at("axis_y"));
+        // Sides beyond 2^20 pixels are absurd for a preview and would overflow the band sizes.
+        constexpr std::size_t largest_side = std::size_t(1) << 20;
+        if (s.width > largest_side || s.height > largest_side) throw InputError(name, "absurd image size in the stream header");
+        if (s.levels < 1 || s.levels > max_levels(s.width, s.height, s.wavelet) || s.detector.width > s.width ||
+            s.detector.height > s.height)
+            throw InputError(name, "inconsistent stream sizes (levels, image grid or detector)");
+        const json& bands = h.at("bands");
+        if (!bands.is_array() || bands.size() != 1 + 3 * s.levels) throw InputError(name, "stream header lists the wrong number of bands");
+        for (std::size_t i = 0; i < bands.size(); ++i) {
+            StreamBand b;
+            b.level = bands[i].at("level").get<std::size_t>();
+            b.type = bands[i].at("type").get<int>();
+            b.width = bands[i].at("width").get<std::size_t>();
+            b.height = bands[i].at("height").get<std::size_t>();
+            b.scale = bands[i].at("scale").get<double>();
+            // Order: C^M, then D^M.1..3, D^(M-1).1..3, ...
+            const std::size_t level = i == 0 ? s.levels : s.levels - (i - 1) / 3;
+            const int type = i == 0 ? 0 : int((i - 1) % 3) + 1;
+            if (b.level != level || b.type != type || b.width != s.width >> level || b.height != s.height >> level ||
+                !(std::isfinite(b.scale) && b.scale > 0.0))
+                throw InputError(name, "stream band " + std::to_string(i) + " does not fit the header");
+            expected.push_back(std::move(b));
+        }
+    } catch (const json::exception&) {
+        throw InputError(name, "corrupt stream header");
+    } catch (const std::invalid_argument& e) {
+        throw InputError(name, std::string("corrupt stream header: ") + e.what());
+    }
+    std::size_t offset = 12 + std::size_t(length);
+    for (auto& b : expected) {
+        const std::size_t bytes = 2 * b.width * b.height;
+        if (bytes > size - offset) break;  // a cut stream: the normal case
+        b.values.resize(b.width * b.height);
+        for (std::size_t i = 0; i < b.values.size(); ++i)
+            b.values[i] = std::int16_t(std::uint16_t(data[offset + 2 * i]) | std::uint16_t(data[offset + 2 * i + 1]) << 8);
+        offset += bytes;
+        s.bands.push_back(std::move(b));
+    }
+    // Keep whole levels only.
+    const std::size_t whole = s.bands.empty() ? 0 : 1 + 3 * ((s.bands.size() - 1) / 3);
+    std::size_t used = 12 + std::size_t(length);
+    for (std::size_t i = 0; i < whole; ++i) used += 2 * s.bands[i].width * s.bands[i].height;
+    s.bands.resize(whole);
+    out.bytes_used = used;
+    out.level_reached = whole == 0 ? s.levels + 1 : s.levels - (whole - 1) / 3;
+    return out;
+}
+
+}  // namespace fovea::io
