@@ -11,11 +11,6 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
-std::ptrdiff_t wrap_index(std::ptrdiff_t k, std::ptrdiff_t n) {
-    const std::ptrdiff_t r = k % n;
-    return r < 0 ? r + n : r;
-}
-
 double half_diagonal(const Geometry& g) {
     double sum = 0.0;
     for (int a = 0; a < 3; ++a) sum += std::pow(double(g.size[a]) * g.spacing[a], 2);

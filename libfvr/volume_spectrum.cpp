@@ -10,11 +10,6 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
-std::ptrdiff_t wrap(std::ptrdiff_t k, std::ptrdiff_t n) {
-    const std::ptrdiff_t r = k % n;
-    return r < 0 ? r + n : r;
-}
-
 // Per-axis spatial weight for DFT index j (folded into (-N/2, N/2]).
 std::vector<double> axis_weights(std::size_t n, std::size_t c, std::size_t big_n, const Kernel& kernel, const SpectrumOptions& o) {
     std::vector<double> w(n, 1.0);
@@ -75,12 +70,12 @@ Vec3 VolumeSpectrum::bin_of(const Vec3& q) const {
 std::complex<float> VolumeSpectrum::bin(std::ptrdiff_t kx, std::ptrdiff_t ky, std::ptrdiff_t kz) const {
     const auto n0 = std::ptrdiff_t(padded[0]), n1 = std::ptrdiff_t(padded[1]), n2 = std::ptrdiff_t(padded[2]);
     const std::ptrdiff_t h = n0 / 2 + 1;
-    kx = wrap(kx, n0);
-    ky = wrap(ky, n1);
-    kz = wrap(kz, n2);
+    kx = wrap_index(kx, n0);
+    ky = wrap_index(ky, n1);
+    kz = wrap_index(kz, n2);
     if (kx < h) return half[std::size_t(kx + h * (ky + n1 * kz))];
     // The other half by conjugate symmetry of a real signal's DFT.
-    return std::conj(half[std::size_t((n0 - kx) + h * (wrap(-ky, n1) + n1 * wrap(-kz, n2)))]);
+    return std::conj(half[std::size_t((n0 - kx) + h * (wrap_index(-ky, n1) + n1 * wrap_index(-kz, n2)))]);
 }
 
 std::complex<double> VolumeSpectrum::sample(const Vec3& q) const {
@@ -120,13 +115,13 @@ VolumeSpectrum compute_spectrum(const Volume& v, const SpectrumOptions& options,
     const std::size_t n0 = s.padded[0], n1 = s.padded[1], n2 = s.padded[2];
     AlignedVector<float> padded(n0 * n1 * n2, 0.0f);
     parallel_for(n[2], threads, [&](std::size_t k) {
-        const std::size_t pk = std::size_t(wrap(std::ptrdiff_t(k) - std::ptrdiff_t(s.centre_index[2]), std::ptrdiff_t(n2)));
+        const std::size_t pk = std::size_t(wrap_index(std::ptrdiff_t(k) - std::ptrdiff_t(s.centre_index[2]), std::ptrdiff_t(n2)));
         for (std::size_t j = 0; j < n[1]; ++j) {
-            const std::size_t pj = std::size_t(wrap(std::ptrdiff_t(j) - std::ptrdiff_t(s.centre_index[1]), std::ptrdiff_t(n1)));
+            const std::size_t pj = std::size_t(wrap_index(std::ptrdiff_t(j) - std::ptrdiff_t(s.centre_index[1]), std::ptrdiff_t(n1)));
             const double wjk = weights[1][j] * weights[2][k];
             float* row = padded.data() + n0 * (pj + n1 * pk);
             for (std::size_t i = 0; i < n[0]; ++i) {
-                const std::size_t pi_ = std::size_t(wrap(std::ptrdiff_t(i) - std::ptrdiff_t(s.centre_index[0]), std::ptrdiff_t(n0)));
+                const std::size_t pi_ = std::size_t(wrap_index(std::ptrdiff_t(i) - std::ptrdiff_t(s.centre_index[0]), std::ptrdiff_t(n0)));
                 row[pi_] = float(double(v.at(i, j, k)) * weights[0][i] * wjk);
             }
         }

@@ -43,6 +43,12 @@ struct VolumeSpectrum {
     std::complex<double> sample(const Vec3& q) const;
 };
 
+// k mod n in [0, n): DFT indices of any sign.
+inline std::ptrdiff_t wrap_index(std::ptrdiff_t k, std::ptrdiff_t n) {
+    const std::ptrdiff_t r = k % n;
+    return r < 0 ? r + n : r;
+}
+
 // plans may be multi-threaded (one big 3-D transform); `threads` also drives the
 // padding and premultiplication loops.
 VolumeSpectrum compute_spectrum(const Volume& v, const SpectrumOptions& options, fft::PlanCache& plans, int threads);

@@ -11,6 +11,7 @@
 #include "tools/image_io/image_io.hpp"
 #include "tools/projection_options.hpp"
 #include "tools/volume_io/volume_io.hpp"
+#include "tools/volume_io/volume_outputs.hpp"
 
 namespace {
 
@@ -49,12 +50,8 @@ void run(ToolContext& ctx, const Options& opt) {
         throw UsageError("--views: numbered images cannot go to stdout");
     const ViewRequest view = view_request(opt.projection);
 
-    io::LoadedVolume loaded = [&] {
-        auto stage = ctx.stage("read");
-        return io::read_volume(opt.input);
-    }();
+    io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     Volume& volume = loaded.volume;
-    ctx.record_input(opt.input, volume.geometry);
     prepare_volume(ctx, volume, opt.projection, opt.input);
 
     // A turntable turns about the first view's up axis (the image's up).

@@ -70,12 +70,8 @@ void run(ToolContext& ctx, const Options& opt) {
     if (opt.method != "freq" && (opt.boundary != "mirror" || opt.window != "auto" || opt.fft != "auto"))
         ctx.warn("--boundary, --window and --fft apply to --method freq only; spatial kernels use a mirror boundary");
 
-    io::LoadedVolume loaded = [&] {
-        auto stage = ctx.stage("read");
-        return io::read_volume(opt.input);
-    }();
+    io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     Volume& input = loaded.volume;
-    ctx.record_input(opt.input, input.geometry);
     replace_or_refuse_non_finite(input, opt.input, opt.nan);
 
     ResampleGrid grid;

@@ -18,11 +18,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     if (!io::is_volume_path(opt.output))
         throw UsageError(opt.output + ": unsupported volume format '" + files::extension_of(opt.output) +
                          "' (use .nrrd, .nhdr, .mha or .mhd)");
-    io::LoadedVolume loaded = [&] {
-        auto stage = ctx.stage("read");
-        return io::read_volume(opt.input);
-    }();
-    ctx.record_input(opt.input, loaded.volume.geometry);
+    io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     ctx.report_extra()["source_pixel_type"] = io::pixel_type_name(loaded.info.pixel_type);
     auto stage = ctx.stage("write");
     io::write_volume_output(ctx, loaded.volume, opt.output, opt.out);

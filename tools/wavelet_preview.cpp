@@ -14,6 +14,7 @@
 #include "tools/image_io/image_io.hpp"
 #include "tools/projection_options.hpp"
 #include "tools/volume_io/volume_io.hpp"
+#include "tools/volume_io/volume_outputs.hpp"
 #include "tools/wavelet_stream.hpp"
 
 namespace {
@@ -110,12 +111,8 @@ void encode(ToolContext& ctx, const Options& opt) {
     if (!opt.stream.empty()) files::check_output_path(opt.stream, {opt.input});
     const ViewRequest view = view_request(opt.projection);
 
-    io::LoadedVolume loaded = [&] {
-        auto stage = ctx.stage("read");
-        return io::read_volume(opt.input);
-    }();
+    io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     Volume& volume = loaded.volume;
-    ctx.record_input(opt.input, volume.geometry);
     prepare_volume(ctx, volume, opt.projection, opt.input);
     const Detector det = view_detector(volume.geometry, view, view.direction, view.up, opt.projection);
     const VolumeSpectrum spectrum = volume_spectrum(ctx, volume, opt.projection);

@@ -4,6 +4,15 @@
 
 namespace fovea::io {
 
+LoadedVolume read_input(ToolContext& ctx, const std::string& path) {
+    LoadedVolume loaded = [&] {
+        auto stage = ctx.stage("read");
+        return read_volume(path);
+    }();
+    ctx.record_input(path, loaded.volume.geometry);
+    return loaded;
+}
+
 void add_volume_output_params(cli::ParamTable& table, VolumeOutputOptions& options) {
     table.add("type", options.type, "Output pixel type; integer types are rounded and clamped (with a warning)")
         .one_of(writable_pixel_type_names());

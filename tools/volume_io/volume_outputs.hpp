@@ -6,6 +6,7 @@
 #include "libresample/volume.hpp"
 #include "tools/common/params.hpp"
 #include "tools/common/tool.hpp"
+#include "tools/volume_io/volume_io.hpp"
 
 namespace fovea::io {
 
@@ -13,6 +14,9 @@ struct VolumeOutputOptions {
     std::string type = "float";
     bool compress = false;
 };
+
+// Reads a tool's input as the "read" stage and records its geometry in the report.
+LoadedVolume read_input(ToolContext& ctx, const std::string& path);
 
 void add_volume_output_params(cli::ParamTable& table, VolumeOutputOptions& options);
 
