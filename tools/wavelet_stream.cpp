@@ -1,6 +1,7 @@
 #include "tools/wavelet_stream.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
 
@@ -22,7 +23,11 @@ Vec3 vec_from(const json& j) {
 }  // namespace
 
 std::string StreamBand::name() const {
-    return (type == 0 ? "C" : "D") + std::to_string(level) + (type == 0 ? "" : "." + std::to_string(type));
+    // snprintf, not string concatenation: gcc 12 -O3 warns falsely (-Wrestrict) on the latter.
+    char text[32];
+    if (type == 0) std::snprintf(text, sizeof text, "C%zu", level);
+    else std::snprintf(text, sizeof text, "D%zu.%d", level, type);
+    return text;
 }
 
 StreamBand quantise_band(const std::vector<float>& c, std::size_t width, std::size_t height, std::size_t level, int type,
