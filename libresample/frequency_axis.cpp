@@ -41,9 +41,8 @@ std::vector<float> tukey_taper(std::size_t m) {
     return w;
 }
 
-fft::Layout batched(std::size_t length, std::size_t batch) {
-    const auto b = std::ptrdiff_t(batch);
-    return {{{std::ptrdiff_t(length), b, b}}, {{b, 1, 1}}};
+fft::Layout batched(std::size_t length, std::size_t batch, std::size_t in_distance, std::size_t out_distance) {
+    return {{{std::ptrdiff_t(length), 1, 1}}, {{std::ptrdiff_t(batch), std::ptrdiff_t(in_distance), std::ptrdiff_t(out_distance)}}};
 }
 
 }  // namespace
@@ -143,11 +142,11 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
         bin_factor_[k] = Complex(f);
     }
 
-    forward_ = &plans.r2c(batched(period_, batch_));
+    forward_ = &plans.r2c(batched(period_, batch_, period_, period_ / 2 + 1));
     if (use_chirpz) {
         const std::size_t l2 = chirp_length_;
-        chirp_forward_ = &plans.c2c(batched(l2, batch_), fft::Sign::forward, true);
-        inverse_ = &plans.c2c(batched(l2, batch_), fft::Sign::backward, true);
+        chirp_forward_ = &plans.c2c(batched(l2, batch_, l2, l2), fft::Sign::forward, true);
+        inverse_ = &plans.c2c(batched(l2, batch_, l2, l2), fft::Sign::backward, true);
         // Kernel w^(-m^2/2) for m in [-K, N-1], circularly placed, transformed once per axis.
         chirp_kernel_.assign(l2, Complex(0.0f));
         for (std::ptrdiff_t mm = -std::ptrdiff_t(kept_); mm < std::ptrdiff_t(n); ++mm)
@@ -159,7 +158,7 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
         chirp_out_.resize(n);
         for (std::size_t j = 0; j < n; ++j) chirp_out_[j] = Complex(chirp(alpha / p, double(j)));
     } else {
-        inverse_ = &plans.c2r(batched(grid_length_, batch_));
+        inverse_ = &plans.c2r(batched(grid_length_, batch_, grid_length_ / 2 + 1, grid_length_));
     }
 
     if (options.boundary == Boundary::window) {
@@ -188,71 +187,72 @@ std::unique_ptr<AxisWorkspace> FrequencyAxisResampler::make_workspace() const {
 }
 
 void FrequencyAxisResampler::extend(const BeamsIn& in, float* real) const {
-    const std::size_t m = map_.input_size, b_count = batch_;
-    for (std::size_t t = 0; t < m; ++t) {
-        float* row = real + t * b_count;
-        const float* src = in.data + std::ptrdiff_t(t) * in.sample_stride;
-        const float w = taper_.empty() ? 1.0f : taper_[t];
-        for (std::size_t b = 0; b < in.count; ++b) row[b] = w * src[std::ptrdiff_t(b) * in.beam_stride];
-        std::fill(row + in.count, row + b_count, 0.0f);
-    }
-    float* ext = real + m * b_count;
-    const float* first = real;
-    const float* last = real + (m - 1) * b_count;
-    switch (options_.boundary) {
-        case Boundary::periodic: break;
-        case Boundary::mirror:
-            for (std::size_t t = 0; t < m; ++t) std::copy_n(real + (m - 1 - t) * b_count, b_count, ext + t * b_count);
-            break;
-        case Boundary::bridge:
-            for (std::size_t u = 0; u < m; ++u) {
-                const float f = float(double(u + 1) / double(m + 1));
-                for (std::size_t b = 0; b < b_count; ++b) ext[u * b_count + b] = last[b] + (first[b] - last[b]) * f;
-            }
-            break;
-        case Boundary::window: std::fill(ext, ext + m * b_count, 0.0f); break;
+    const std::size_t m = map_.input_size, p = period_;
+    for (std::size_t b = 0; b < in.count; ++b) {
+        float* beam = real + b * p;
+        const float* src = in.data + std::ptrdiff_t(b) * in.beam_stride;
+        for (std::size_t t = 0; t < m; ++t) beam[t] = src[std::ptrdiff_t(t) * in.sample_stride];
+        if (!taper_.empty())
+            for (std::size_t t = 0; t < m; ++t) beam[t] *= taper_[t];
+        float* ext = beam + m;
+        switch (options_.boundary) {
+            case Boundary::periodic: break;
+            case Boundary::mirror:
+                for (std::size_t t = 0; t < m; ++t) ext[t] = beam[m - 1 - t];
+                break;
+            case Boundary::bridge:
+                for (std::size_t u = 0; u < m; ++u)
+                    ext[u] = beam[m - 1] + (beam[0] - beam[m - 1]) * float(double(u + 1) / double(m + 1));
+                break;
+            case Boundary::window: std::fill(ext, ext + m, 0.0f); break;
+        }
     }
 }
 
-void FrequencyAxisResampler::evaluate(Workspace& ws) const {
-    const std::size_t b_count = batch_;
-    for (std::size_t k = 0; k <= kept_; ++k) {
-        const Complex f = bin_factor_[k];
-        const Complex* src = ws.spectrum.data() + k * b_count;
-        Complex* dst = ws.evaluation.data() + k * b_count;
-        for (std::size_t b = 0; b < b_count; ++b) dst[b] = src[b] * f;
+void FrequencyAxisResampler::evaluate(Workspace& ws, std::size_t count) const {
+    const std::size_t spectrum_length = period_ / 2 + 1;
+    const std::size_t evaluation_stride = uses_chirpz() ? chirp_length_ : grid_length_ / 2 + 1;
+    for (std::size_t b = 0; b < count; ++b) {
+        const Complex* src = ws.spectrum.data() + b * spectrum_length;
+        Complex* dst = ws.evaluation.data() + b * evaluation_stride;
+        for (std::size_t k = 0; k <= kept_; ++k) dst[k] = src[k] * bin_factor_[k];
+        std::fill(dst + kept_ + 1, dst + evaluation_stride, Complex(0.0f));
     }
-    std::fill(ws.evaluation.begin() + std::ptrdiff_t((kept_ + 1) * b_count), ws.evaluation.end(), Complex(0.0f));
     if (!uses_chirpz()) {
         inverse_->execute(ws.evaluation.data(), ws.evaluated.data());
         return;
     }
     chirp_forward_->execute(ws.evaluation.data(), ws.evaluation.data());
-    for (std::size_t r = 0; r < chirp_length_; ++r) {
-        const Complex v = chirp_kernel_[r];
-        Complex* row = ws.evaluation.data() + r * b_count;
-        for (std::size_t b = 0; b < b_count; ++b) row[b] *= v;
+    for (std::size_t b = 0; b < count; ++b) {
+        Complex* beam = ws.evaluation.data() + b * chirp_length_;
+        for (std::size_t r = 0; r < chirp_length_; ++r) beam[r] *= chirp_kernel_[r];
     }
     inverse_->execute(ws.evaluation.data(), ws.evaluation.data());
 }
 
 void FrequencyAxisResampler::apply(const BeamsIn& in, const BeamsOut& out, AxisWorkspace& base) const {
     auto& ws = static_cast<Workspace&>(base);
-    const std::size_t n = map_.output_size, b_count = batch_;
+    const std::size_t n = map_.output_size;
     extend(in, ws.real.data());
     forward_->execute(ws.real.data(), ws.spectrum.data());
-    evaluate(ws);
-    for (std::size_t j = 0; j < n; ++j) {
-        float* dst = out.data + std::ptrdiff_t(j) * out.sample_stride;
-        const float c = compensation_.empty() ? 1.0f : compensation_[j];
+    evaluate(ws, in.count);
+    for (std::size_t b = 0; b < out.count; ++b) {
+        float* dst = out.data + std::ptrdiff_t(b) * out.beam_stride;
         if (uses_chirpz()) {
-            const Complex w = chirp_out_[j];
-            const Complex* row = ws.evaluation.data() + j * b_count;
-            for (std::size_t b = 0; b < out.count; ++b)
-                dst[std::ptrdiff_t(b) * out.beam_stride] = c * 2.0f * (w.real() * row[b].real() - w.imag() * row[b].imag());
+            const Complex* beam = ws.evaluation.data() + b * chirp_length_;
+            for (std::size_t j = 0; j < n; ++j) {
+                const Complex w = chirp_out_[j];
+                float v = 2.0f * (w.real() * beam[j].real() - w.imag() * beam[j].imag());
+                if (!compensation_.empty()) v *= compensation_[j];
+                dst[std::ptrdiff_t(j) * out.sample_stride] = v;
+            }
         } else {
-            const float* row = ws.evaluated.data() + (j % grid_length_) * b_count;
-            for (std::size_t b = 0; b < out.count; ++b) dst[std::ptrdiff_t(b) * out.beam_stride] = c * row[b];
+            const float* beam = ws.evaluated.data() + b * grid_length_;
+            for (std::size_t j = 0; j < n; ++j) {
+                float v = beam[j % grid_length_];
+                if (!compensation_.empty()) v *= compensation_[j];
+                dst[std::ptrdiff_t(j) * out.sample_stride] = v;
+            }
         }
     }
 }

@@ -65,7 +65,7 @@ public:
 private:
     struct Workspace;
     void extend(const BeamsIn& in, float* real) const;
-    void evaluate(Workspace& ws) const;
+    void evaluate(Workspace& ws, std::size_t count) const;
 
     AxisMap map_;
     FrequencyOptions options_;
