@@ -43,12 +43,17 @@ std::string level_path(const std::string& prefix, std::size_t level) {
 
 double link_seconds(std::size_t bytes) { return double(bytes) * 8.0 / 1e6; }  // a 1 Mbit/s link
 
-void write_level(ToolContext& ctx, const ProgressiveReconstruction& recon, const Detector& det, const std::string& path,
-                 const Options& opt, std::size_t level) {
+Volume level_image(ToolContext& ctx, const ProgressiveReconstruction& recon, const Detector& det, const Options& opt,
+                   std::size_t level) {
     Volume image = slice_image(recon.spectrum(), det, ctx.plans(1));
     image.metadata["fovea_wavelet_level"] = std::to_string(level);
     image.metadata["fovea_projection"] = "fourier-wavelet (" + opt.wavelet + ", " + opt.projection.interp + ")";
     image.metadata["units"] = "intensity x mm";
+    return image;
+}
+
+void write_level(ToolContext& ctx, const Volume& image, const std::string& path, const Options& opt) {
+    auto stage = ctx.stage("write " + path);
     io::write_image_or_volume(ctx, image, path, opt.volume_out, opt.image_out);
 }
 
@@ -146,11 +151,13 @@ void encode(ToolContext& ctx, const Options& opt) {
     };
 
     ProgressiveReconstruction recon(slice.width, slice.height, wavelet, levels, ctx.threads());
+    Volume image;
     {
         auto stage = ctx.stage("level " + std::to_string(levels) + " (approximation)");
         recon.add_approximation(bands.approximation);
-        write_level(ctx, recon, det, level_path(opt.output, levels), opt, levels);
+        image = level_image(ctx, recon, det, opt, levels);
     }
+    write_level(ctx, image, level_path(opt.output, levels), opt);
     nlohmann::json approximation{{"level", levels}, {"band", "C" + std::to_string(levels)}};
     if (!opt.stream.empty()) quantise(bands.approximation, levels, 0, approximation);
     per_level.push_back(approximation);
@@ -159,8 +166,9 @@ void encode(ToolContext& ctx, const Options& opt) {
         {
             auto stage = ctx.stage("level " + std::to_string(j - 1));
             recon.add_details(j, &bands.details[(j - 1) * 3]);
-            write_level(ctx, recon, det, level_path(opt.output, j - 1), opt, j - 1);
+            image = level_image(ctx, recon, det, opt, j - 1);
         }
+        write_level(ctx, image, level_path(opt.output, j - 1), opt);
         if (!opt.stream.empty())
             for (int t = 0; t < 3; ++t) quantise(bands.details[(j - 1) * 3 + std::size_t(t)], j, t + 1, entry);
         per_level.push_back(entry);
