@@ -236,10 +236,51 @@ def memory_status():
     return out
 
 
+def paired_worker(spec):
+    """SimpleITK linear and a fovea command, alternately, so that both see the same machine (drift cancels in
+    the ratio of each pair)."""
+    import SimpleITK as sitk
+
+    sitk.ProcessObject.SetGlobalDefaultNumberOfThreads(spec["threads"])
+    image = sitk.ReadImage(spec["input"])
+    reference = sitk.ImageFileReader()
+    reference.SetFileName(spec["reference"])
+    reference.ReadImageInformation()
+    resampler = sitk.ResampleImageFilter()
+    resampler.SetOutputOrigin(reference.GetOrigin())
+    resampler.SetOutputSpacing(reference.GetSpacing())
+    resampler.SetSize([int(v) for v in reference.GetSize()])
+    resampler.SetOutputDirection(reference.GetDirection())
+    resampler.SetTransform(sitk.Transform())
+    resampler.SetInterpolator(sitk.sitkLinear)
+    resampler.SetOutputPixelType(sitk.sitkFloat32)
+    resampler.SetNumberOfThreads(spec["threads"])
+    env = dict(os.environ, FOVEA_WISDOM=spec["wisdom"])
+    pairs = []
+    for i in range(spec["pairs"] + 1):  # pair 0 is the warm-up
+        t0 = time.perf_counter()
+        output = resampler.Execute(image)
+        t_sitk = time.perf_counter() - t0
+        del output
+        if os.path.exists(spec["report"]):
+            os.remove(spec["report"])
+        subprocess.run(["/bin/sh", "-c", '"$@"; exit $?', "sh", *spec["command"]], check=True, capture_output=True,
+                       env=env)
+        with open(spec["report"]) as f:
+            t_fovea = {st["stage"]: st["seconds"] for st in json.load(f)["stages"]}["resample"]
+        if i > 0:
+            pairs.append({"sitk_linear": t_sitk, "fovea": t_fovea, "ratio": t_fovea / t_sitk})
+    with open(spec["result"], "w") as f:
+        json.dump({"pairs": pairs}, f)
+    return 0
+
+
 def peer_worker(spec_path):
     with open(spec_path) as f:
         spec = json.load(f)
     kind = spec["kind"]
+    if kind == "sitk-paired":
+        return paired_worker(spec)
     result = {"kind": kind, "memory": {"after_imports": None, "after_load": None, "end": None}}
     t_start = time.perf_counter()
 
@@ -390,6 +431,46 @@ def stats(values):
             "values": values}
 
 
+def cpu_snapshot():
+    """(busy CPU-seconds of the whole machine, CPU-seconds of this process and its finished children, wall)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+        busy = (sum(fields[:8]) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")  # all but idle and iowait
+    except (OSError, ValueError, IndexError):
+        busy = None
+    t = os.times()
+    return busy, t.user + t.system + t.children_user + t.children_system, time.perf_counter()
+
+
+def foreign_cpu(before, after):
+    if before[0] is None or after[0] is None:
+        return None
+    wall = after[2] - before[2]
+    foreign = max(0.0, (after[0] - before[0]) - (after[1] - before[1]))
+    cpus = os.cpu_count() or 1
+    return {"wall_s": wall, "foreign_cpu_s": foreign, "cpus": cpus,
+            "foreign_share": min(1.0, foreign / (wall * cpus))}
+
+
+def wait_until_quiet(limit_s, window_s=5.0, share=0.15):
+    """Wait (at most limit_s) for a window in which other processes use under `share` of the CPUs."""
+    if limit_s <= 0:
+        return None
+    t0 = time.perf_counter()
+    while True:
+        a = cpu_snapshot()
+        time.sleep(window_s)
+        f = foreign_cpu(a, cpu_snapshot())
+        waited = time.perf_counter() - t0
+        if f is None or f["foreign_share"] < share:
+            return {"quiet": True, "waited_s": waited, "foreign_share": f and f["foreign_share"]}
+        if waited >= limit_s:
+            print(f"bench:   the machine is still busy ({100 * f['foreign_share']:.0f}% of the CPUs used by other "
+                  f"processes); going on", file=sys.stderr)
+            return {"quiet": False, "waited_s": waited, "foreign_share": f["foreign_share"]}
+
+
 def load_average():
     try:
         return [float(v) for v in open("/proc/loadavg").read().split()[:3]]
@@ -525,6 +606,29 @@ class Bench:
             entry["parts"] = res["parts"]
         return entry
 
+    def paired(self, case_id, input_path, reference, grid_args):
+        out = os.path.join(self.work, f"{case_id}-paired.nrrd")
+        report = os.path.join(self.work, f"{case_id}-paired.report.json")
+        wisdom = os.path.join(self.work, f"{case_id}-paired.wisdom")
+        if os.path.exists(wisdom):
+            os.remove(wisdom)
+        command = [self.tool("resample-iso"), input_path, "-o", out, *grid_args, "--method", "freq", "--threads",
+                   str(THREADS), "--report", report]
+        spec = {"kind": "sitk-paired", "input": input_path, "reference": reference, "command": command,
+                "report": report, "wisdom": wisdom, "threads": THREADS, "pairs": self.runs * 2 + 1,
+                "result": os.path.join(self.work, f"{case_id}-paired.result.json")}
+        res, err = self.run_worker(spec)
+        for path in (out, report):
+            if os.path.exists(path):
+                os.remove(path)
+        if res is None:
+            self.failures.append(f"paired check: {err}")
+            return {"failed": {"stderr": err}}
+        pairs = res["pairs"]
+        return {"what": "fovea freq (defaults) and SimpleITK linear alternately, same input and grid",
+                "pairs": pairs, "ratio": stats([p["ratio"] for p in pairs]),
+                "fovea": stats([p["fovea"] for p in pairs]), "sitk_linear": stats([p["sitk_linear"] for p in pairs])}
+
     # -- FFT floors --------------------------------------------------------------------------------
     def fftw_floor_binary(self):
         exe = os.path.join(self.work, "fft_floor")
@@ -556,17 +660,23 @@ class Bench:
                     for mirror in (False, True):
                         cmd = [exe, str(nx), str(ny), str(nz), str(n_out), str(THREADS), rigor, str(self.runs),
                                layout] + (["mirror"] if mirror else [])
-                        proc = subprocess.run(cmd, capture_output=True, text=True)
-                        if proc.returncode != 0:
-                            floors["notes"].append(" ".join(cmd) + ": " + proc.stderr.strip())
+                        def once():
+                            proc = subprocess.run(cmd, capture_output=True, text=True)
+                            if proc.returncode != 0:
+                                return {"failed": {"stderr": " ".join(cmd) + ": " + proc.stderr.strip()}}
+                            return json.loads(proc.stdout)
+
+                        f = measured(self, once)
+                        if "failed" in f:
+                            floors["notes"].append(f["failed"]["stderr"])
                             continue
-                        floors["fftw"].append(json.loads(proc.stdout))
+                        floors["fftw"].append(f)
         for layout in ("strided", "contiguous"):
             for mirror in (False, True):
                 peer = {"id": f"scipy.fft-floor-{layout}{'-mirror' if mirror else ''}", "label": "scipy.fft floor",
                         "kind": "scipy-fft-floor", "library": "scipy", "call": "scipy.fft.rfft + irfft (workers=2)",
                         "spec": {"n_out": n_out, "mirror": mirror, "layout": layout}}
-                e = self.run_peer(case_id, peer, input_path, None)
+                e = measured(self, lambda: self.run_peer(case_id, peer, input_path, None))
                 e.update({"layout": layout, "mirror": mirror})
                 e.pop("output", None)
                 floors["scipy"].append(e)
@@ -599,9 +709,19 @@ def evaluate(path, truth_fn, truth_spec, placement, resampled_axes, edge_curve):
         for d in range((nz + 1) // 2):
             ks = sorted({d, nz - 1 - d})
             curve.append(float(np.sqrt(np.mean(per_slice[ks]))) / rms_truth)
+        # The error of one slice depends on where it falls between input samples; bins one input spacing
+        # wide (here about 3 output slices) average that out for the chart.
+        step = geometry["spacing"][2]
+        width = max(1, int(round(edge_curve / step)))
+        binned = []
+        for b0 in range(0, len(curve), width):
+            ds = list(range(b0, min(b0 + width, len(curve))))
+            ks = sorted({k for d in ds for k in (d, nz - 1 - d)})
+            binned.append((float(np.mean(ds)) * step, float(np.sqrt(np.mean(per_slice[ks]))) / rms_truth))
         out["edge_curve"] = {"distance_slices": list(range(len(curve))),
-                             "distance_mm": [d * geometry["spacing"][2] for d in range(len(curve))],
-                             "rel_rms": curve}
+                             "distance_mm": [d * step for d in range(len(curve))], "rel_rms": curve,
+                             "bin_mm": width * step, "binned_distance_mm": [b[0] for b in binned],
+                             "binned_rel_rms": [b[1] for b in binned]}
     return out, array
 
 
@@ -631,7 +751,7 @@ def fovea_variants(case_id):
         return [defaults] + [freq(b, "none") for b in ("periodic", "bridge", "window")] + spatial
     if case_id == "R5":
         return [defaults, {"id": "freq-measure", "label": "freq (defaults, --plan measure)",
-                           "args": ["--method", "freq", "--plan", "measure"]}] + spatial
+                           "args": ["--method", "freq", "--plan", "measure"]}, freq("mirror", "none")] + spatial
     raise KeyError(case_id)
 
 
@@ -721,10 +841,45 @@ def truth_cross_check(bench, case, in_geometry, fovea_geometry, placement):
             "max_abs_truth": float(np.max(np.abs(truth)))}
 
 
+RETRY_SHARE = 0.10  # a row measured while other processes used more of the CPUs than this is measured again
+RETRIES = 2  # at most (1 for rows that take over a minute); the attempt with the least other load is kept
+
+
+def measured(bench, run):
+    """Run one method after waiting (briefly) for a quiet machine; record what else used the CPUs meanwhile,
+    and measure again (keeping the quietest attempt) when that was much."""
+    attempts = []
+    for attempt in range(1 + RETRIES):
+        quiet = wait_until_quiet(bench.args.quiet_wait / 5, window_s=1.5) if bench.args.quiet_wait > 0 else None
+        before = cpu_snapshot()
+        entry = run()
+        if not bench.args.smoke:  # /proc/stat counts in 10 ms ticks: judge the load over a second at least
+            time.sleep(max(0.0, 1.0 - (time.perf_counter() - before[2])))
+        entry["other_cpu"] = foreign_cpu(before, cpu_snapshot())
+        if entry["other_cpu"] is not None and quiet is not None:
+            entry["other_cpu"]["waited_for_quiet"] = quiet
+        attempts.append(entry)
+        oc = entry["other_cpu"]
+        if bench.args.smoke or "failed" in entry or oc is None or oc["foreign_share"] <= RETRY_SHARE:
+            break
+        if attempt == RETRIES or (attempt >= 1 and oc["wall_s"] > 60):
+            break
+        print(f"bench:     other processes used {100 * oc['foreign_share']:.0f}% of the CPUs meanwhile; "
+              "measuring again", file=sys.stderr)
+    best = min(attempts, key=lambda e: e["other_cpu"]["foreign_share"] if e.get("other_cpu") else 0.0)
+    if len(attempts) > 1:
+        best["attempts"] = [{"other_share": a["other_cpu"]["foreign_share"],
+                             "median_s": a.get("time", {}).get("median") if a.get("time") else None}
+                            for a in attempts]
+    return best
+
+
 def run_case(bench, case_id, case):
     import numpy as np
 
     print(f"bench: {case_id}: {case['title']}", file=sys.stderr)
+    quiet = wait_until_quiet(bench.args.quiet_wait)
+    snapshot = cpu_snapshot()
     case = dict(case, id=case_id)
     out = {"title": case["title"], "description": case["description"], "load_average_before": load_average()}
     input_path = os.path.join(bench.work, f"{case_id}-input.nrrd")
@@ -745,14 +900,14 @@ def run_case(bench, case_id, case):
     out["truth"] = {"function": truth_spec, "placement": placement,
                     "note": "analytic, float64, at the positions each output's header gives"}
 
+    edge_spacing = in_geometry["spacing"][2] if case.get("edge_curve") else None
     results = []
     reference = None
     for variant in case["fovea"]:
         print(f"bench:   fovea {variant['label']}", file=sys.stderr)
-        e = bench.run_fovea(case_id, variant, input_path, case["grid_args"])
+        e = measured(bench, lambda: bench.run_fovea(case_id, variant, input_path, case["grid_args"]))
         if "failed" not in e:
-            metrics, _ = evaluate(e["output"], truth_fn, truth_spec, placement, resampled_axes,
-                                  case.get("edge_curve", False))
+            metrics, _ = evaluate(e["output"], truth_fn, truth_spec, placement, resampled_axes, edge_spacing)
             e["error"] = {k: v for k, v in metrics.items() if k not in ("output_geometry", "edge_curve")}
             if "edge_curve" in metrics:
                 e["edge_curve"] = metrics["edge_curve"]
@@ -784,10 +939,9 @@ def run_case(bench, case_id, case):
                 results.append({"id": peer["id"], "label": peer["label"], "kind": "peer", "skipped": note})
                 continue
             peer = dict(peer, spec={"counts": counts})
-        e = bench.run_peer(case_id, peer, input_path, reference)
+        e = measured(bench, lambda: bench.run_peer(case_id, peer, input_path, reference))
         if "failed" not in e:
-            metrics, _ = evaluate(e["output"], truth_fn, truth_spec, placement, resampled_axes,
-                                  case.get("edge_curve", False))
+            metrics, _ = evaluate(e["output"], truth_fn, truth_spec, placement, resampled_axes, edge_spacing)
             e["error"] = {k: v for k, v in metrics.items() if k not in ("output_geometry", "edge_curve")}
             if "edge_curve" in metrics:
                 e["edge_curve"] = metrics["edge_curve"]
@@ -800,10 +954,14 @@ def run_case(bench, case_id, case):
                              "vs_fovea": compare_grids(metrics["output_geometry"], ref_geometry)}
         results.append(e)
     if case.get("floors"):
+        print("bench:   paired: fovea freq and SimpleITK linear alternately", file=sys.stderr)
+        out["paired"] = measured(bench, lambda: bench.paired(case_id, input_path, reference, case["grid_args"]))
         print("bench:   FFT floors", file=sys.stderr)
         out["floors"] = bench.fft_floors(case_id, input_path, in_geometry, ref_geometry["size"][2])
     out["results"] = results
     out["load_average_after"] = load_average()
+    out["cpu"] = foreign_cpu(snapshot, cpu_snapshot())
+    out["cpu"] and out["cpu"].update({"waited_for_quiet": quiet})
     if not bench.args.keep:
         for e in results:
             if e.get("output") and os.path.exists(e["output"]):
@@ -857,16 +1015,19 @@ def versions(bench):
          "pynrrd": getattr(nrrd, "__version__", "?")}
     for tool in ("resample-iso", "phantom"):
         proc = subprocess.run([bench.tool(tool), "--version"], capture_output=True, text=True)
-        v[tool] = proc.stdout.strip() or proc.stderr.strip()
+        v[tool] = (proc.stdout.strip() or proc.stderr.strip()).replace(f"{tool} (fovea) ", "")
     root = bench.args.root
     try:
         commit = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True).stdout.strip()
-        v["fovea_commit"] = commit + (" (with uncommitted changes)" if dirty else "")
+        # The commit of the source tree at run time: --bin is assumed to be built from it.
+        v["source_tree_commit"] = commit + (" (with uncommitted changes)" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         pass
+    built = [os.path.getmtime(bench.tool(t)) for t in ("resample-iso", "phantom")]
+    v["tools_built"] = datetime.datetime.fromtimestamp(max(built), datetime.timezone.utc).isoformat(timespec="seconds")
     cache = os.path.join(os.path.dirname(os.path.abspath(bench.bin)), "CMakeCache.txt")
     if os.path.exists(cache):
         for line in open(cache):
@@ -971,17 +1132,21 @@ def chart_edges(case_id, case, path, smoke):
         return None
     fig, ax = plt.subplots(figsize=(9.5, 6))
     styles = {"fovea": "-", "peer": "--"}
+    bin_mm = 1.0
     for e in rows:
         c = e["edge_curve"]
         is_freq = e["id"].startswith("fovea:freq")
         if not (is_freq or e["id"] in ("fovea:lanczos-r5", "fovea:bspline3", "sitk:bspline3", "sitk:lanczos",
                                        "scipy:resample")):
             continue
-        ax.plot(c["distance_mm"], [max(v, 1e-12) for v in c["rel_rms"]], styles[e["kind"]],
-                lw=2 if is_freq else 1, label=("fovea " if e["kind"] == "fovea" else "") + e["label"])
+        ax.plot(c["binned_distance_mm"], [max(v, 1e-12) for v in c["binned_rel_rms"]], styles[e["kind"]],
+                marker="o" if is_freq else None, ms=3, lw=2 if is_freq else 1,
+                label=("fovea " if e["kind"] == "fovea" else "") + e["label"])
+        bin_mm = c["bin_mm"]
     ax.set_yscale("log")
-    ax.set_xlabel("distance of the output slice from the nearer end of z, mm (output slice spacing 1 mm)")
-    ax.set_ylabel("RMS error over the slice / RMS of the truth")
+    ax.set_xlabel(f"distance of the output slices from the nearer end of z, mm (bins of {bin_mm:g} mm, about one "
+                  "input spacing; both ends together)")
+    ax.set_ylabel("RMS error over the slices in the bin / RMS of the truth")
     ax.set_title("R1b: error vs distance from the z boundary" + (" [smoke]" if smoke else ""), fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
@@ -1033,7 +1198,7 @@ def case_table(case):
     lin = by_id(case, "sitk:linear")
     head = ["method", "median s", "min-max s", "runs", "process wall s", "peak RSS MiB", "rel. RMS", "max abs"]
     head += ["interior rel. RMS"] if has_interior else []
-    head += ["time / SITK linear"]
+    head += ["time / SITK linear", "other load"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for e in case["results"]:
         if e.get("skipped") or e.get("failed"):
@@ -1053,8 +1218,92 @@ def case_table(case):
                fmt_e(err.get("rel_rms")), fmt_e(err.get("max_abs"))]
         row += [fmt_e(err.get("interior_rel_rms"))] if has_interior else []
         row += [f"{t['median'] / lin['time']['median']:.2f}" if lin else "-"]
+        oc = e.get("other_cpu")
+        row += [f"{100 * oc['foreign_share']:.0f}%" if oc else "-"]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
+
+
+ACCURACY_TOLERANCE = 0.01  # relative RMS errors within 1% of each other count as equal
+FLOAT32_LEVEL = 1e-6  # below this both are at float32 rounding: equal
+
+
+def less_accurate(a, b):
+    return a > b * (1.0 + ACCURACY_TOLERANCE) and not (a < FLOAT32_LEVEL and b < FLOAT32_LEVEL)
+
+
+def case_summary(case, smoke):
+    rows = [e for e in case["results"] if e.get("time") and e.get("error")]
+    if not rows:
+        return ""
+    name = lambda e: ("fovea " if e["kind"] == "fovea" else "") + e["label"]
+    best = min(rows, key=lambda e: e["error"]["rel_rms"])
+    fast = min(rows, key=lambda e: e["time"]["median"])
+    front = [rows[i] for i in pareto([(e["time"]["median"], e["error"]["rel_rms"]) for e in rows])]
+    text = f"Most accurate: {name(best)} (rel. RMS {fmt_e(best['error']['rel_rms'])})."
+    inner = [e for e in rows if "interior_rel_rms" in e["error"]]
+    if inner:
+        bi = min(inner, key=lambda e: e["error"]["interior_rel_rms"])
+        text += f" Most accurate in the interior: {name(bi)} ({fmt_e(bi['error']['interior_rel_rms'])})."
+    if not smoke:
+        text += (f" Fastest: {name(fast)} ({fmt_t(fast['time']['median'])} s). On the Pareto front (time, rel. RMS): "
+                 + ", ".join(name(e) for e in front) + ".")
+    return text
+
+
+def observations(case, smoke):
+    """Data-driven notes: what the numbers of this case say about fovea's defaults and boundaries."""
+    out = []
+    name = lambda e: ("fovea " if e["kind"] == "fovea" else "") + e["label"]
+    d = by_id(case, "fovea:freq")
+    plain = by_id(case, "fovea:freq-mirror-none") or by_id(case, "fovea:freq-periodic-none")
+    if d and d.get("error") and plain and plain.get("error"):
+        windows = {a.get("window") for a in d.get("axes") or []}
+        if "welch" in windows:
+            out.append(f"- freq (defaults) used the Welch spectral window (`--window auto` picks it above "
+                       f"magnification 2); its rel. RMS error is {fmt_e(d['error']['rel_rms'])} against "
+                       f"{fmt_e(plain['error']['rel_rms'])} for {plain['label']} (interior "
+                       f"{fmt_e(d['error']['interior_rel_rms'])} vs {fmt_e(plain['error']['interior_rel_rms'])}): on "
+                       "band-limited content near Nyquist the window, not the boundary, dominates the error.")
+    for f_id, p_id in (("fovea:linear", "sitk:linear"), ("fovea:bspline3", "sitk:bspline3"),
+                       ("fovea:lanczos-r5", "sitk:lanczos")):
+        f, p = by_id(case, f_id), by_id(case, p_id)
+        if not (f and p and f.get("error") and p.get("error")):
+            continue
+        fi, pi = f["error"]["interior_rel_rms"], p["error"]["interior_rel_rms"]
+        fo, po = f["error"]["rel_rms"], p["error"]["rel_rms"]
+        same_inside = abs(fi - pi) <= 0.05 * max(fi, pi)
+        if same_inside and less_accurate(fo, po):
+            out.append(f"- {name(f)} and {name(p)} agree in the interior ({fmt_e(fi)} vs {fmt_e(pi)}) but not overall "
+                       f"({fmt_e(fo)} vs {fmt_e(po)}): they handle the ends differently, and fovea's ends are worse "
+                       "here.")
+        elif same_inside and not less_accurate(po, fo):
+            out.append(f"- {name(f)} and {name(p)} give the same errors ({fmt_e(fo)} vs {fmt_e(po)}; interior "
+                       f"{fmt_e(fi)} vs {fmt_e(pi)}).")
+    w = by_id(case, "fovea:freq-window-none")
+    if w and w.get("error"):
+        truth_max = case["truth"].get("phantom_cross_check", {}).get("max_abs_truth")
+        if truth_max and w["error"]["max_abs"] > truth_max:
+            out.append(f"- freq with `--boundary window` has a max abs error of {w['error']['max_abs']:.3g}, more "
+                       f"than the largest |value| of the truth ({truth_max:.3g}): the reciprocal compensation "
+                       "amplifies errors near the ends.")
+    if case.get("floors") and not smoke:
+        best = floor_summary(case["floors"])
+        d = by_id(case, "fovea:freq")
+        nearest = by_id(case, "fovea:nearest")
+        if d and best.get("fftw_mirror") and nearest:
+            fm = best["fftw_mirror"]
+            out.append(f"- freq (defaults, mirror: transform lengths {fm['transform_length_in']} -> "
+                       f"{fm['transform_length_out']}) took {fmt_t(d['time']['median'])} s, "
+                       f"{d['time']['median'] / fm['total_median']:.1f}x the bare FFTW transforms of those lengths "
+                       f"on contiguous beams ({fmt_t(fm['total_median'])} s) and "
+                       f"{d['time']['median'] / best['fftw']['total_median']:.1f}x the cheapest floor "
+                       f"({fmt_t(best['fftw']['total_median'])} s, {best['fftw']['transform_length_in']} -> "
+                       f"{best['fftw']['transform_length_out']}); fovea nearest, which does no arithmetic, took "
+                       f"{fmt_t(nearest['time']['median'])} s for the same output: about that much of every "
+                       "method's time here is not interpolation arithmetic (allocation, first touch of the output, "
+                       "passes over memory).")
+    return "\n".join(out)
 
 
 def statements(case, smoke):
@@ -1067,7 +1316,7 @@ def statements(case, smoke):
         slower, worse, dominated = [], [], []
         for p in peers:
             s = (not smoke) and e["time"]["median"] > p["time"]["median"]
-            w = e["error"]["rel_rms"] > p["error"]["rel_rms"]
+            w = less_accurate(e["error"]["rel_rms"], p["error"]["rel_rms"])
             overlap = e["time"]["min"] <= p["time"]["max"] and p["time"]["min"] <= e["time"]["max"]
             if s:
                 slower.append(f"{p['label']} ({fmt_t(e['time']['median'])} s vs {fmt_t(p['time']['median'])} s, "
@@ -1100,6 +1349,12 @@ def headline_checks(results):
         freq, lin, bsp = by_id(r5, "fovea:freq"), by_id(r5, "sitk:linear"), by_id(r5, "sitk:bspline3")
         freq_m = by_id(r5, "fovea:freq-measure")
         best = floor_summary(r5.get("floors", {}))
+        pr = r5.get("paired")
+        if pr and pr.get("ratio"):
+            checks["R5 freq no slower than SimpleITK linear, paired runs"] = {
+                "answer": pr["ratio"]["median"] <= 1.0, "median_ratio": pr["ratio"]["median"],
+                "ratio_min": pr["ratio"]["min"], "ratio_max": pr["ratio"]["max"], "pairs": pr["ratio"]["n"],
+                "fovea_median_s": pr["fovea"]["median"], "sitk_linear_median_s": pr["sitk_linear"]["median"]}
         for key, f in (("freq", freq), ("freq_measure", freq_m)):
             if f and lin:
                 checks[f"R5 {key} no slower than SimpleITK linear"] = {
@@ -1148,11 +1403,12 @@ def write_markdown(results, path, out_dir):
     L.append("## How to run")
     L.append("")
     L.append("```sh\n./dev build release          # fovea's tools in build/release/bin\ntests/bench/run               "
-             "# full run: every case, 5 timed runs after 1 warm-up, about 10 minutes\ntests/bench/run --smoke       "
+             "# full run: every case, 5 timed runs after 1 warm-up\ntests/bench/run --smoke       "
              "# tiny sizes, one run each (CI); writes build/bench-smoke\n"
              "tests/bench/run --bin DIR --runs N --out DIR --markdown FILE --work DIR --keep\n```")
     L.append("")
-    L.append("`tests/bench/run` makes a Python virtual environment in `build/bench-venv` (SimpleITK, scipy, numpy, "
+    L.append(f"This run took {results.get('seconds', 0) / 60:.0f} min ({results['mode']} mode). "
+             "`tests/bench/run` makes a Python virtual environment in `build/bench-venv` (SimpleITK, scipy, numpy, "
              "matplotlib, pynrrd from PyPI) and compiles `tests/bench/fft_floor.c` against FFTW. The results are "
              f"in [`{os.path.join(rel, 'resample_results.json')}`]({os.path.join(rel, 'resample_results.json')}); "
              "these tables and statements are generated from it.")
@@ -1195,6 +1451,12 @@ def write_markdown(results, path, out_dir):
              "input, ran the warm-up and timed calls; in brackets the increase over the peak after reading the "
              "input (the part the resampling itself needs). fovea's and the peers' RSS include different fixed "
              "costs (a C++ process vs a Python interpreter with its libraries).")
+    L.append("- **other load**: the share of the machine's CPU time that other processes (or the hypervisor) "
+             "used while that row was measured (from /proc/stat, less this benchmark's own processes). Before each "
+             "case the benchmark waits (up to `--quiet-wait` seconds, default 300) and before each row up to a "
+             "fifth of that for a moment when that share is under 15%; a row measured while it was over "
+             f"{100 * RETRY_SHARE:.0f}% is measured again (up to {RETRIES} times, once for rows over a minute) and "
+             "the quietest attempt is kept. Rows with a high share still have inflated times.")
     L.append("- **Errors**: against the analytic function in float64 (DESIGN.md 4.7, re-implemented in the "
              "script, including libfvr's random draw of the cosine terms), evaluated at the sample positions that "
              "each output's own header gives: relative RMS = RMS(error) / RMS(truth), and the max abs error. "
@@ -1215,7 +1477,7 @@ def write_markdown(results, path, out_dir):
     for cid, case in results["cases"].items():
         L.append(f"## {case['title']}")
         L.append("")
-        L.append(case["description"])
+        L.append(case["description"] + (f" (measured {case['date']})" if results.get("merged_from") else ""))
         L.append("")
         L.append(f"Input: `phantom {' '.join(case['input']['command'].split()[1:])}`; "
                  f"`resample-iso IN -o OUT {' '.join(case['resample_args'])} --threads {THREADS}`; output grid "
@@ -1242,13 +1504,42 @@ def write_markdown(results, path, out_dir):
         if case.get("floors"):
             L.append(floors_markdown(case))
             L.append("")
+        pr = case.get("paired")
+        if pr and pr.get("ratio"):
+            oc = pr.get("other_cpu")
+            L.append(f"Paired runs ({pr['ratio']['n']} pairs after a warm-up pair): fovea freq (defaults) and "
+                     "SimpleITK linear one after the other in each pair, so that both see the same machine. "
+                     f"fovea time / SimpleITK time: median {pr['ratio']['median']:.2f} (range "
+                     f"{pr['ratio']['min']:.2f}-{pr['ratio']['max']:.2f}); fovea median "
+                     f"{fmt_t(pr['fovea']['median'])} s, SimpleITK linear median {fmt_t(pr['sitk_linear']['median'])} s"
+                     + (f"; other load {100 * oc['foreign_share']:.0f}%" if oc else "") + ".")
+            L.append("")
         fo = by_id(case, "fovea:freq") or by_id(case, "fovea:freq-periodic-none")
         if fo and fo.get("stages"):
             L.append("fovea freq (defaults) report stages, median s: " +
                      ", ".join(f"{k} {fmt_t(val)}" for k, val in fo["stages"].items()) +
                      f"; axes: {json.dumps(fo.get('axes'))}.")
             L.append("")
-        L.append("Where fovea is slower or less accurate than a peer here:")
+        L.append(case_summary(case, smoke))
+        L.append("")
+        obs = observations(case, smoke)
+        if obs:
+            L.append("What the numbers say about fovea here:")
+            L.append("")
+            L.append(obs)
+            L.append("")
+        if case.get("cpu"):
+            c = case["cpu"]
+            L.append(f"While this case ran ({fmt_t(c['wall_s'])} s), other processes on the machine (or the hypervisor) used "
+                     f"{fmt_t(c['foreign_cpu_s'])} CPU-seconds ({100 * c['foreign_share']:.0f}% of the "
+                     f"{c['cpus']} CPUs' time); load average before/after: {case.get('load_average_before')} / "
+                     f"{case.get('load_average_after')}"
+                     + (f"; the case started after waiting {fmt_t(c['waited_for_quiet']['waited_s'])} s for a quiet "
+                        "machine" + ("" if c['waited_for_quiet']['quiet'] else " (it did not become quiet)")
+                        if c.get("waited_for_quiet") else "") + ".")
+            L.append("")
+        L.append("Where fovea is slower or less accurate than a peer here (relative RMS errors within "
+                 f"{100 * ACCURACY_TOLERANCE:.0f}% of each other, or both below {FLOAT32_LEVEL:g}, count as equal):")
         L.append("")
         L.append(statements(case, smoke))
         L.append("")
@@ -1266,11 +1557,16 @@ def floors_markdown(case):
          "zero-padded spectrum and the inverse; no window, no boundary handling, no normalisation). *strided*: the "
          "volume as stored (x fastest, so z has stride nx*ny); *contiguous*: every beam contiguous (as after a "
          "transpose, which is not timed). *mirror*: lengths doubled, as a mirror-extended transform needs.", "",
-         "| floor | layout | lengths | planning | median s | min s | forward / pad / inverse s |", "|---|---|---|---|---|---|---|"]
+         "| floor | layout | lengths | planning | median s | min s | forward / pad / inverse s | other load |",
+         "|---|---|---|---|---|---|---|---|"]
+
+    def load(f):
+        return f"{100 * f['other_cpu']['foreign_share']:.0f}%" if f.get("other_cpu") else "-"
+
     for f in floors.get("fftw", []):
         L.append(f"| FFTW {f['fftw_version']} | {f['layout']} | {f['transform_length_in']} -> {f['transform_length_out']} | "
                  f"{f['rigor']} ({fmt_t(f['plan_seconds'])} s) | {fmt_t(f['total_median'])} | {fmt_t(f['total_min'])} | "
-                 f"{fmt_t(f['forward_median'])} / {fmt_t(f['pad_median'])} / {fmt_t(f['inverse_median'])} |")
+                 f"{fmt_t(f['forward_median'])} / {fmt_t(f['pad_median'])} / {fmt_t(f['inverse_median'])} | {load(f)} |")
     for f in floors.get("scipy", []):
         if not f.get("time"):
             continue
@@ -1279,7 +1575,8 @@ def floors_markdown(case):
         k = 2 if f["mirror"] else 1
         p = f.get("parts", {})
         L.append(f"| scipy.fft (pocketfft) | {f['layout']} | {k * n} -> {k * nout} | - | {fmt_t(f['time']['median'])} | "
-                 f"{fmt_t(f['time']['min'])} | {fmt_t(p.get('forward'))} / {fmt_t(p.get('pad'))} / {fmt_t(p.get('inverse'))} |")
+                 f"{fmt_t(f['time']['min'])} | {fmt_t(p.get('forward'))} / {fmt_t(p.get('pad'))} / {fmt_t(p.get('inverse'))} | "
+                 f"{load(f)} |")
     for note in floors.get("notes", []):
         L.append("")
         L.append("Note: " + note)
@@ -1313,6 +1610,11 @@ def main():
     parser.add_argument("--work", help="scratch folder for volumes [default: ROOT/build/bench-work]")
     parser.add_argument("--cases", default="R1a,R1b,R2,R5", help="comma-separated subset of R1a,R1b,R2,R5")
     parser.add_argument("--keep", action="store_true", help="keep the volumes in the work folder")
+    parser.add_argument("--quiet-wait", type=float, help="before each case wait up to this many seconds for other "
+                        "processes to use under 15%% of the CPUs, and up to a fifth of it before each method "
+                        "[default: 300; smoke: 0]")
+    parser.add_argument("--merge", action="store_true", help="keep the other cases of OUT's existing JSON "
+                        "(with --cases: re-measure only those)")
     parser.add_argument("--from-json", metavar="JSON", help="only redraw the charts and rewrite the markdown from a results JSON")
     parser.add_argument("--peer-worker", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -1322,9 +1624,12 @@ def main():
     root = os.path.abspath(args.root)
     args.bin = os.path.abspath(args.bin or os.path.join(root, "build", "release", "bin"))
     args.runs = args.runs or (1 if args.smoke else 5)
+    if args.quiet_wait is None:
+        args.quiet_wait = 0.0 if args.smoke else 300.0
     if args.runs < 1:
         parser.error("--runs must be >= 1")
-    args.out = os.path.abspath(args.out or os.path.join(root, "build", "bench-smoke" if args.smoke else "docs/benchmarks"))
+    args.out = os.path.abspath(args.out or (os.path.join(root, "build", "bench-smoke") if args.smoke
+                                           else os.path.join(root, "docs", "benchmarks")))
     args.markdown = os.path.abspath(args.markdown or (os.path.join(args.out, "benchmarks.md") if args.smoke
                                                       else os.path.join(root, "docs", "benchmarks.md")))
     args.work = os.path.abspath(args.work or os.path.join(root, "build", "bench-smoke-work" if args.smoke
@@ -1357,14 +1662,31 @@ def main():
                "settings": {"threads": THREADS, "runs": args.runs, "warmup": bench.warmup,
                             "slow_seconds": SLOW_SECONDS, "interior_edge_slices": EDGE_SLICES},
                "cases": {}}
+    previous = None
+    if args.merge and os.path.exists(os.path.join(args.out, "resample_results.json")):
+        with open(os.path.join(args.out, "resample_results.json")) as f:
+            previous = json.load(f)
+        if previous.get("mode") != results["mode"]:
+            previous = None
     t0 = time.perf_counter()
     for cid in wanted:
         results["cases"][cid] = run_case(bench, cid, definitions[cid])
+        results["cases"][cid]["date"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    if previous:
+        merged = {}
+        for cid in definitions:
+            if cid in results["cases"]:
+                merged[cid] = results["cases"][cid]
+            elif cid in previous["cases"]:
+                merged[cid] = previous["cases"][cid]
+                merged[cid].setdefault("date", previous.get("date"))
+        results["cases"] = merged
+        results["merged_from"] = {"date": previous.get("date"), "kept": [c for c in merged if c not in wanted]}
     floors_fftw = [f for c in results["cases"].values() for f in c.get("floors", {}).get("fftw", [])]
     if floors_fftw:
         results["versions"]["FFTW (floor program)"] = floors_fftw[0]["fftw_version"]
     results["checks"] = headline_checks(results)
-    results["seconds"] = time.perf_counter() - t0
+    results["seconds"] = time.perf_counter() - t0 + (previous.get("seconds", 0) if previous else 0)
     results["failures"] = bench.failures
 
     publish(results, args.out, args.markdown)
