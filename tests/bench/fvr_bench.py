@@ -1017,6 +1017,17 @@ def statements(results):
     """Plain, generated statements: missed targets and where fovea is worse than a peer."""
     out = []
     smoke = results["smoke"]
+    runs = (results.get("history") or []) + [run_summary(results)]
+
+    def across(fn):
+        vals = []
+        for r in runs:
+            try:
+                vals.append(fn(r))
+            except (KeyError, TypeError, ZeroDivisionError):
+                pass
+        return vals
+
     for t in results["targets"]:
         if t["id"] == "view-speed":
             d = t["default"]
@@ -1029,6 +1040,15 @@ def statements(results):
                        + ("" if d["speedup"] >= TARGET_SPEEDUP else f" (speed-up under {TARGET_SPEEDUP:g}x)") + ".")
             ok = [c for c in t["candidates"] if c["met"]]
             b = t.get("best_equal_error")
+            if len(runs) > 1:
+                ids = [fourier_id(*DEFAULT_SETTING)] + ([b["method"]] if b else [])
+                for mid in ids:
+                    vals = across(lambda r: r["per_view_s"]["256"]["raysum"] / r["per_view_s"]["256"][mid])
+                    if len(vals) > 1:
+                        out.append(f"Across the last {len(vals)} runs (history in the JSON) the per-view speed-up of "
+                                   f"{results['labels'][mid]} over raysum was " + ", ".join(f"{v:.1f}x" for v in vals)
+                                   + f": {sum(v >= TARGET_SPEEDUP for v in vals)} of {len(vals)} at or over "
+                                   f"{TARGET_SPEEDUP:g}x.")
             if b:
                 out.append(f"Fastest FVR setting at raysum's error or better on both views: "
                            f"{results['labels'][b['method']]}, {b['speedup']:.1f}x per view "
@@ -1057,6 +1077,14 @@ def statements(results):
                           "the extrapolation: raysum's time per view varies with the direction and between repeats on this "
                           "machine (memory-bound at 256^3), so read the margin with that in mind" if d['raysum36_measured_s']
                           else "") + ".")
+            if len(runs) > 1:
+                d_id = fourier_id(*DEFAULT_SETTING)
+                vals = across(lambda r: r["raysum36_s"]["256"] / r["turntable36_s"]["256"][d_id])
+                if len(vals) > 1:
+                    out.append(f"Across the last {len(vals)} runs the defaults' 36-view ratio against the measured 36 "
+                               "raysum views was " + ", ".join(f"{v:.1f}x" for v in vals)
+                               + f": {sum(v > TARGET_TURNTABLE_SPEEDUP for v in vals)} of {len(vals)} over "
+                               f"{TARGET_TURNTABLE_SPEEDUP:g}x.")
             ok = [x for x in t["all"] if x["speedup"] > TARGET_TURNTABLE_SPEEDUP]
             out.append("Settings over 10x: " + (", ".join(f"{results['labels'][x['method']]} ({x['speedup']:.1f}x)"
                                                           for x in ok) or "none") + ".")
@@ -1240,6 +1268,35 @@ def write_markdown(results, path, out_dir):
             f"{VIEWS[v][1]}: {fmt_e(a['raysum'])}, columns reversed {fmt_e(a['raysum_columns_reversed'])}, rows "
             f"reversed {fmt_e(a['raysum_rows_reversed'])}" for v, a in al.items()) + ".")
         L.append("")
+    hist = results.get("history") or []
+    if hist:
+        runs = hist + [run_summary(results)]
+        big = max(results["sizes"], key=int)
+        L.append(f"### Run-to-run spread ({big}^3, time per view, median of each run; the last column is this run)")
+        L.append("")
+        L.append("The same script on the same machine at other times: the machine is shared, and at 256^3 the "
+                 "memory-bound projectors (raysum, RTK) move most.")
+        L.append("")
+        L.append("| method | " + " | ".join(r["date"][:16].replace("T", " ") for r in runs) + " |")
+        L.append("|---|" + "---|" * len(runs))
+        ids = [fourier_id(*DEFAULT_SETTING), fourier_id("bspline3", 0.5, False), fourier_id("bspline3", 0.5, True),
+               fourier_id("linear", 1.0, False), fourier_id("linear", 0.2, False), "raysum", "rtk-joseph"]
+        for mid in ids:
+            vals = [r["per_view_s"].get(big, {}).get(mid) for r in runs]
+            if any(v is not None for v in vals):
+                L.append(f"| {labels.get(mid, mid)} | " + " | ".join(fmt_t(v) for v in vals) + " |")
+        for mid in ids[:3]:
+            sp = []
+            for r in runs:
+                pv = r["per_view_s"].get(big, {})
+                sp.append(fmt_x(pv["raysum"] / pv[mid]) if mid in pv and "raysum" in pv else "-")
+            if any(x != "-" for x in sp):
+                L.append(f"| speed-up of {labels.get(mid, mid)} vs raysum | " + " | ".join(sp) + " |")
+        d = fourier_id(*DEFAULT_SETTING)
+        L.append("| 36 views, defaults, end to end | " + " | ".join(
+            fmt_t(r["turntable36_s"].get(big, {}).get(d)) for r in runs) + " |")
+        L.append("| 36 raysum views, measured | " + " | ".join(fmt_t(r["raysum36_s"].get(big)) for r in runs) + " |")
+        L.append("")
     L.append(f"![error vs time per view]({rel('fvr_pareto.png')})")
     L.append("")
     L.append("Filled circles: view (1,2,3) (the Pareto front is drawn for it); open squares: view (1,0,0). "
@@ -1370,6 +1427,19 @@ def versions(bench):
     return v
 
 
+def run_summary(results):
+    """The timing medians of one run (kept in later runs' results as history: the spread between runs)."""
+    out = {"date": results["date"], "per_view_s": {}, "turntable36_s": {}, "raysum36_s": {}}
+    for key, sr in results["sizes"].items():
+        out["per_view_s"][key] = {sp["method"]: sp["per_view_s"]["median"] for sp in sr["speed"]}
+        out["turntable36_s"][key] = {t["method"]: t["end_to_end_s"]["median"] for t in sr["turntable36"]}
+        out["raysum36_s"][key] = (sr.get("raysum36_measured") or {}).get("seconds")
+    return out
+
+
+HISTORY_RUNS = 4  # earlier runs kept
+
+
 def publish(results, out_dir, markdown):
     with open(os.path.join(out_dir, "fvr_results.json"), "w") as f:
         json.dump(results, f, indent=1)
@@ -1447,6 +1517,16 @@ def main():
     results["seconds"] = time.perf_counter() - t0
     results["failures"] = bench.failures
     results["notes"] = bench.odd
+    previous = os.path.join(args.out, "fvr_results.json")
+    results["history"] = []
+    if not args.smoke and os.path.exists(previous):
+        try:
+            with open(previous) as f:
+                prev = json.load(f)
+            if prev.get("schema") == SCHEMA and not prev.get("smoke"):
+                results["history"] = (prev.get("history", []) + [run_summary(prev)])[-HISTORY_RUNS:]
+        except (OSError, ValueError, KeyError):
+            pass
     derive(results)
     publish(results, args.out, args.markdown)
     if not args.keep:
