@@ -424,6 +424,11 @@ def peer_worker(spec_path):
 # Runners
 
 
+def shown(command):
+    """A command line as the docs show it: tools and scratch files by their base names."""
+    return " ".join(os.path.basename(c) if os.path.isabs(c) else c for c in command)
+
+
 def stats(values):
     if not values:
         return None
@@ -521,7 +526,7 @@ class Bench:
         command = [self.tool("resample-iso"), input_path, "-o", out, *grid_args, *variant["args"],
                    "--threads", str(THREADS), "--report", report]
         entry = {"id": "fovea:" + variant["id"], "label": variant["label"], "kind": "fovea",
-                 "command": " ".join(os.path.relpath(c) if os.path.isabs(c) else c for c in command),
+                 "command": shown(command),
                  "threads": THREADS}
         warm = None
         if self.warmup:
@@ -835,7 +840,7 @@ def truth_cross_check(bench, case, in_geometry, fovea_geometry, placement):
     array, geometry = read_nrrd(path)
     truth = TRUTHS[t["kind"]](t, placement, axis_positions(geometry))
     os.remove(path)
-    return {"command": " ".join(os.path.relpath(c) if os.path.isabs(c) else c for c in command),
+    return {"command": shown(command),
             "phantom_grid_vs_fovea_output": compare_grids(geometry, fovea_geometry),
             "max_abs_difference": float(np.max(np.abs(array.astype(np.float64) - truth))),
             "max_abs_truth": float(np.max(np.abs(truth)))}
@@ -1539,7 +1544,8 @@ def write_markdown(results, path, out_dir):
                         if c.get("waited_for_quiet") else "") + ".")
             L.append("")
         L.append("Where fovea is slower or less accurate than a peer here (relative RMS errors within "
-                 f"{100 * ACCURACY_TOLERANCE:.0f}% of each other, or both below {FLOAT32_LEVEL:g}, count as equal):")
+                 f"{100 * ACCURACY_TOLERANCE:.0f}% of each other, or both below {FLOAT32_LEVEL:g}, count as equal; "
+                 "scipy.signal.resample's error is measured on its own grid):")
         L.append("")
         L.append(statements(case, smoke))
         L.append("")
