@@ -556,9 +556,9 @@ def run_all(bench):
                         sweep.append({"id": fourier_id(interp, pad, premultiply),
                                       "label": fourier_label(interp, pad, premultiply), "kind": "fourier",
                                       "interp": interp, "pad": pad, "premultiply": premultiply})
-        todo = {m["id"]: m for m in methods + sweep}
-        log(f"{n}^3: {len(todo)} methods x {len(views)} views (accuracy)")
-        for m in todo.values():
+        accuracy_methods = {m["id"]: m for m in methods + sweep}
+        log(f"{n}^3: {len(accuracy_methods)} methods x {len(views)} views (accuracy)")
+        for m in accuracy_methods.values():
             for v in views:
                 path, r = bench.project(m, vol, v)
                 img, h = read_image(path)
@@ -696,7 +696,7 @@ def run_all(bench):
             prof = {"n": n, "view": "frontal", "row": row, "row_z_mm": PROFILE_Z * n * SPACING / 2.0,
                     "row_offset_mm": row_offset, "csv": os.path.basename(csv_path),
                     "eyes_x_mm": [c[0] * n * SPACING / 2.0 for c in EYES], "measures": []}
-            for m in list(todo.values()) + (
+            for m in list(accuracy_methods.values()) + (
                     [RTK_METHOD] if ("rtk-joseph", "frontal", False) in images else []):
                 if (m["id"], "frontal", False) not in images:
                     continue
