@@ -1,8 +1,8 @@
 // R4 harness for tests/bench/gradient_bench.py: angular error against the analytic Marschner-Lobb
 // gradient and the cost of value alone vs value + gradient, per estimator, on one thread.
 //   gradient_cost N ERROR_POINTS TIMING_POINTS SEED RUNS   -> JSON on stdout
-// Timing: the best of RUNS passes over TIMING_POINTS random off-grid positions (index space, at least
-// 6 voxels inside), after one warm-up pass, value and value + gradient passes alternating, in
+// Timing: median, min and max of RUNS passes over TIMING_POINTS random off-grid positions (index space,
+// at least 6 voxels inside), after one warm-up pass, value and value + gradient passes alternating, in
 // thread CPU time; a checksum keeps the loops from being optimised away.
 #include <algorithm>
 #include <chrono>
@@ -22,12 +22,24 @@ using namespace fovea::gradient;
 
 namespace {
 
-// The best time per point of each of two passes, timed alternately (value, both, value, both, ...)
-// so that load from other processes during the run affects both alike.
+struct PassTimes {
+    double median = 0.0, min = 0.0, max = 0.0;  // ns per point
+};
+
+PassTimes summarise(std::vector<double> seconds, std::size_t points) {
+    std::sort(seconds.begin(), seconds.end());
+    const double scale = 1e9 / double(points);
+    const std::size_t n = seconds.size();
+    const double median = n % 2 ? seconds[n / 2] : 0.5 * (seconds[n / 2 - 1] + seconds[n / 2]);
+    return {median * scale, seconds.front() * scale, seconds.back() * scale};
+}
+
+// The time per point of each of two passes (median, min, max over RUNS), timed alternately (value,
+// both, value, both, ...) so that load from other processes during the run affects both alike.
 template <class F, class G>
-std::pair<double, double> best_ns_per_point(F&& first, G&& second, std::size_t points, int runs, double& checksum) {
-    checksum += first() + second();
-    double best_first = 1e300, best_second = 1e300;
+std::pair<PassTimes, PassTimes> ns_per_point(F&& first, G&& second, std::size_t points, int runs, double& checksum) {
+    checksum += first() + second();  // warm-up
+    std::vector<double> first_s, second_s;
     // Thread CPU time: on a shared machine, time spent descheduled is not the estimator's cost.
     auto cpu_now = [] {
         timespec ts{};
@@ -40,10 +52,10 @@ std::pair<double, double> best_ns_per_point(F&& first, G&& second, std::size_t p
         return cpu_now() - start;
     };
     for (int r = 0; r < runs; ++r) {
-        best_first = std::min(best_first, seconds(first));
-        best_second = std::min(best_second, seconds(second));
+        first_s.push_back(seconds(first));
+        second_s.push_back(seconds(second));
     }
-    return {best_first * 1e9 / double(points), best_second * 1e9 / double(points)};
+    return {summarise(first_s, points), summarise(second_s, points)};
 }
 
 std::pair<double, double> mean_and_p95(std::vector<double> angles) {
@@ -111,7 +123,7 @@ int main(int argc, char** argv) {
             grid_angles.push_back(std::atan2(norm(cross(estimate, truth)), dot(estimate, truth)) * 180.0 / 3.14159265358979323846);
         }
         const auto [grid_mean, grid_p95] = mean_and_p95(grid_angles);
-        const auto [value_ns, both_ns] = best_ns_per_point(
+        const auto [value_ns, both_ns] = ns_per_point(
             [&] {
                 double sum = 0.0;
                 for (const Vec3& x : timing_at) sum += field.value_at_index(x);
@@ -127,9 +139,11 @@ int main(int argc, char** argv) {
             },
             timing_points, runs, checksum);
         std::printf("  {\"label\": \"%s\", \"mean_deg\": %.4f, \"p95_deg\": %.4f, \"value_ns\": %.2f, "
-                    "\"value_gradient_ns\": %.2f, \"ratio\": %.3f, \"prepare_s\": %.5f, \"grid_mean_deg\": %.4f, "
-                    "\"grid_p95_deg\": %.4f}%s\n",
-                    estimator_label(specs[s]).c_str(), mean, p95, value_ns, both_ns, both_ns / value_ns, prepare_s, grid_mean,
+                    "\"value_ns_min\": %.2f, \"value_ns_max\": %.2f, \"value_gradient_ns\": %.2f, "
+                    "\"value_gradient_ns_min\": %.2f, \"value_gradient_ns_max\": %.2f, \"ratio\": %.3f, "
+                    "\"prepare_s\": %.5f, \"grid_mean_deg\": %.4f, \"grid_p95_deg\": %.4f}%s\n",
+                    estimator_label(specs[s]).c_str(), mean, p95, value_ns.median, value_ns.min, value_ns.max,
+                    both_ns.median, both_ns.min, both_ns.max, both_ns.median / value_ns.median, prepare_s, grid_mean,
                     grid_p95,
                     s + 1 < specs.size() ? "," : "");
     }

@@ -7,9 +7,9 @@ Lanczos windowed sinc; 2 threads) and scipy.signal.resample (periodic FFT resamp
 see below). R5 also measures the bare FFTs along z (FFTW through tests/bench/fft_floor.c, and
 scipy.fft). Errors are against the analytic functions, evaluated in float64 at the sample positions
 that each output's own header gives. Results go to <out>/resample_results.json, charts to <out>/*.png,
-and the tables and statements of docs/benchmarks.md are generated from that JSON.
+and the tables and statements of docs/benchmarks_resample.md are generated from that JSON.
 
-Run it through tests/bench/run (it sets up the Python environment). Internal use:
+Run it through tests/bench/run --only resample (it builds Release and sets up the Python environment). Internal use:
     resample_bench.py --peer-worker SPEC.json   runs one peer in a fresh process (timing and peak RSS).
 """
 
@@ -1407,14 +1407,14 @@ def write_markdown(results, path, out_dir):
         L.append("")
     L.append("## How to run")
     L.append("")
-    L.append("```sh\n./dev build release          # fovea's tools in build/release/bin\ntests/bench/run               "
-             "# full run: every case, 5 timed runs after 1 warm-up\ntests/bench/run --smoke       "
-             "# tiny sizes, one run each (CI); writes build/bench-smoke\n"
-             "tests/bench/run --bin DIR --runs N --out DIR --markdown FILE --work DIR --keep\n```")
+    L.append("```sh\ntests/bench/run --only resample   # this part alone (builds Release, makes the Python environment)\n"
+             "tests/bench/run                   # every part of the benchmark (docs/benchmarks.md)\n"
+             "build/bench-venv/bin/python tests/bench/resample_bench.py --bin DIR --runs N --out DIR --markdown FILE "
+             "--work DIR --keep\n```")
     L.append("")
     L.append(f"This run took {results.get('seconds', 0) / 60:.0f} min ({results['mode']} mode). "
              "`tests/bench/run` makes a Python virtual environment in `build/bench-venv` (SimpleITK, scipy, numpy, "
-             "matplotlib, pynrrd from PyPI) and compiles `tests/bench/fft_floor.c` against FFTW. The results are "
+             "matplotlib, pynrrd, itk-rtk from PyPI) and compiles `tests/bench/fft_floor.c` against FFTW. The results are "
              f"in [`{os.path.join(rel, 'resample_results.json')}`]({os.path.join(rel, 'resample_results.json')}); "
              "these tables and statements are generated from it.")
     L.append("")
@@ -1612,7 +1612,7 @@ def main():
     parser.add_argument("--smoke", action="store_true", help="tiny sizes, one run, no warm-up, no speed judgement")
     parser.add_argument("--runs", type=int, help="timed runs per method (median reported) [default: 5; smoke: 1]")
     parser.add_argument("--out", help="results folder [default: ROOT/docs/benchmarks; smoke: ROOT/build/bench-smoke]")
-    parser.add_argument("--markdown", help="tables file [default: ROOT/docs/benchmarks.md; smoke: OUT/benchmarks.md]")
+    parser.add_argument("--markdown", help="tables file [default: ROOT/docs/benchmarks_resample.md; smoke: OUT/benchmarks_resample.md]")
     parser.add_argument("--work", help="scratch folder for volumes [default: ROOT/build/bench-work]")
     parser.add_argument("--cases", default="R1a,R1b,R2,R5", help="comma-separated subset of R1a,R1b,R2,R5")
     parser.add_argument("--keep", action="store_true", help="keep the volumes in the work folder")
@@ -1636,8 +1636,8 @@ def main():
         parser.error("--runs must be >= 1")
     args.out = os.path.abspath(args.out or (os.path.join(root, "build", "bench-smoke") if args.smoke
                                            else os.path.join(root, "docs", "benchmarks")))
-    args.markdown = os.path.abspath(args.markdown or (os.path.join(args.out, "benchmarks.md") if args.smoke
-                                                      else os.path.join(root, "docs", "benchmarks.md")))
+    args.markdown = os.path.abspath(args.markdown or (os.path.join(args.out, "benchmarks_resample.md") if args.smoke
+                                                      else os.path.join(root, "docs", "benchmarks_resample.md")))
     args.work = os.path.abspath(args.work or os.path.join(root, "build", "bench-smoke-work" if args.smoke
                                                           else "bench-work"))
     if args.from_json:

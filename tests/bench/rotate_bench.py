@@ -7,7 +7,8 @@ applied (read from fovea's report) onto the very output grid fovea chose. Times 
 process (a peer slower than 30 s per run is run once: ITK's windowed sinc takes minutes here); peak memory is each process's peak RSS (input, output and work buffers). Errors are against the
 analytic transformed object, evaluated here in float64 (the ground truth does not come from fovea).
 
-Usage: rotate_bench.py --bin DIR [--runs 5] [--out docs/benchmarks] [--work DIR]
+Usage: rotate_bench.py --bin DIR [--runs 5] [--out docs/benchmarks] [--work DIR] [--smoke]
+           --smoke: a 48x48x16 object, one run, no warm-up, no speed judgement (CI), into build/bench-smoke
        rotate_bench.py --roundtrip-chart docs/benchmarks/rotation_roundtrip.csv
            charts the round-trip sweep that tests/test_beam_shear.cpp exports (FOVEA_ROUNDTRIP_CSV=FILE
            fovea_rotate_tests "[roundtrip]") into the PNG beside it.
@@ -17,7 +18,6 @@ Internal: rotate_bench.py --peer-worker SPEC.json
 import argparse
 import json
 import os
-import platform
 import resource
 import statistics
 import subprocess
@@ -27,8 +27,11 @@ import time
 
 import numpy as np
 
+import benchlib
+
 THREADS = 2
 SIZE = (256, 256, 64)
+SMOKE_SIZE = (48, 48, 16)
 SPACING = 1.0
 AXIS = (1.0, 1.0, 1.0)
 ANGLE = 30.0
@@ -70,11 +73,11 @@ def grid_points(geometry, k):
     return idx @ d.T + np.array(geometry["origin"])
 
 
-def make_input(path):
+def make_input(path, size):
     import SimpleITK as sitk
-    nx, ny, nz = SIZE
-    origin = [-(n - 1) * SPACING / 2 for n in SIZE]
-    geometry = {"size": list(SIZE), "spacing": [SPACING] * 3, "origin": origin,
+    nx, ny, nz = size
+    origin = [-(n - 1) * SPACING / 2 for n in size]
+    geometry = {"size": list(size), "spacing": [SPACING] * 3, "origin": origin,
                 "direction": np.eye(3).tolist()}
     data = np.empty((nz, ny, nx), np.float32)
     for k in range(nz):
@@ -151,6 +154,12 @@ def run_peer(work, name, interpolator, geometry, transform, input_path, output_p
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
+def timing_entry(times, peaks, warmup):
+    st = benchlib.stats(times)
+    return {"seconds_median": st["median"], "seconds_min": st["min"], "seconds_max": st["max"], "seconds_all": times,
+            "runs_done": len(times), "warmup": warmup, "peak_rss_mib": statistics.median(peaks)}
+
+
 def chart(results, path):
     import matplotlib
     matplotlib.use("Agg")
@@ -166,8 +175,8 @@ def chart(results, path):
     axes[1].barh(names, errs, color=colours)
     axes[1].set_xscale("log")
     axes[1].set_xlabel("RMS error / object bound (vs analytic)")
-    fig.suptitle("256x256x64 band-limited object, 30 deg about (1,1,1), scale 1.2 (output %s)"
-                 % "x".join(map(str, results["output_size"])))
+    fig.suptitle("%s band-limited object, 30 deg about (1,1,1), scale 1.2 (output %s)"
+                 % ("x".join(map(str, results["input_size"])), "x".join(map(str, results["output_size"]))))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -197,7 +206,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin")
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--out", default="docs/benchmarks")
+    ap.add_argument("--out", help="results folder [default: docs/benchmarks; smoke: build/bench-smoke]")
+    ap.add_argument("--smoke", action="store_true")
     ap.add_argument("--work")
     ap.add_argument("--peer-worker")
     ap.add_argument("--roundtrip-chart")
@@ -208,29 +218,36 @@ def main():
     if a.peer_worker:
         peer_worker(a.peer_worker)
         return
+    root = benchlib.ROOT
+    out_dir = a.out or os.path.join(root, "build", "bench-smoke" if a.smoke else "docs/benchmarks")
+    runs = 1 if a.smoke else a.runs
+    size = SMOKE_SIZE if a.smoke else SIZE
+    warmup = not a.smoke
     work = a.work or tempfile.mkdtemp(prefix="fovea-rotate-bench-")
     os.makedirs(work, exist_ok=True)
     input_path = os.path.join(work, "object.nrrd")
-    make_input(input_path)
+    make_input(input_path, size)
 
-    results = {"schema": "fovea-rotate-bench/1", "machine": platform.platform(), "cpu_count": os.cpu_count(),
-               "threads": THREADS, "runs": a.runs, "input_size": list(SIZE), "axis": AXIS, "angle_degrees": ANGLE,
+    results = {"schema": "fovea-rotate-bench/2", "date": benchlib.now_iso(), "smoke": a.smoke,
+               "machine": benchlib.machine_info(), "cpu_count": os.cpu_count(),
+               "versions": dict(benchlib.fovea_versions(a.bin, ["rotate-scaled"]), **benchlib.python_versions(["SimpleITK", "numpy"])),
+               "threads": THREADS, "runs": runs, "input_size": list(size), "axis": AXIS, "angle_degrees": ANGLE,
                "scale": SCALE, "object": {"max_cycles_per_mm": MAX_CYCLES, "window_sigma_mm": SIGMA},
                "methods": {}}
     geometry = transform = None
     for method in FOVEA_METHODS:
         out = os.path.join(work, "fovea_%s.nrrd" % method)
         rep = os.path.join(work, "fovea_%s.json" % method)
-        run_fovea(a.bin, method, input_path, out, rep)  # warm-up (FFTW wisdom, page cache)
+        if warmup:
+            run_fovea(a.bin, method, input_path, out, rep)  # FFTW wisdom, page cache
         times, peaks = [], []
-        for _ in range(a.runs):
+        for _ in range(runs):
             report, seconds, peak = run_fovea(a.bin, method, input_path, out, rep)
             times.append(seconds)
             peaks.append(peak)
         geometry = report["outputs"][0]["geometry"]
         transform = report["results"]["transform"]
-        entry = {"seconds_median": statistics.median(times), "seconds_all": times, "runs_done": len(times),
-                 "peak_rss_mib": statistics.median(peaks)}
+        entry = timing_entry(times, peaks, warmup)
         entry.update(errors(out, geometry, transform))
         if "factorization" in report["results"]:
             entry["factorization"] = report["results"]["factorization"]
@@ -241,14 +258,18 @@ def main():
     for name, interpolator in PEERS.items():
         times, peaks = [], []
         out = os.path.join(work, name + ".nrrd")
-        for r in range(a.runs):
+        peer_warmup = warmup
+        for r in range(runs + (1 if warmup else 0)):
             res = run_peer(work, name, interpolator, geometry, transform, input_path, out if r == 0 else "")
+            if r == 0 and warmup and res["seconds"] <= SLOW_SECONDS:
+                continue  # warm-up (page cache, the interpreter's imports)
+            if r == 0 and warmup:
+                peer_warmup = False  # too slow to repeat: the first run is the measurement
             times.append(res["seconds"])
             peaks.append(res["peak_rss_mib"])
             if res["seconds"] > SLOW_SECONDS:
                 break
-        entry = {"seconds_median": statistics.median(times), "seconds_all": times, "runs_done": len(times),
-                 "peak_rss_mib": statistics.median(peaks)}
+        entry = timing_entry(times, peaks, peer_warmup)
         entry.update(errors(out, geometry, transform))
         results["methods"][name] = entry
         print(name, entry["seconds_median"], entry["rms_relative"], file=sys.stderr)
@@ -260,10 +281,10 @@ def main():
         "freq_more_accurate_than_itk_sinc": m["fovea_freq"]["rms_relative"] < m["itk_lanczos_sinc"]["rms_relative"],
         "freq_within_2x_itk_bspline_time": m["fovea_freq"]["seconds_median"] <= 2.0 * m["itk_bspline"]["seconds_median"],
     }
-    os.makedirs(a.out, exist_ok=True)
-    with open(os.path.join(a.out, "rotate.json"), "w") as f:
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "rotate.json"), "w") as f:
         json.dump(results, f, indent=1)
-    chart(results, os.path.join(a.out, "rotate.png"))
+    chart(results, os.path.join(out_dir, "rotate.png"))
     print(json.dumps(results["targets"], indent=1))
 
 
