@@ -199,6 +199,7 @@ Volume run_pass(const Volume& in, const OffsetPass& p, const Grid& gi, const Gri
     FrequencyOptions options;
     options.boundary = Boundary::mirror;
     options.window = default_spectral_window(1.0 / scale);
+    options.beam_offsets = true;
     const FrequencyAxisResampler op(AxisMap{gi.size[a], go.size[a], first, scale}, options, plans);
     st.evaluation.push_back(op.uses_chirpz() ? "chirpz" : "fftw");
     Geometry g = in.geometry;

@@ -45,6 +45,11 @@ fft::Layout batched(std::size_t length, std::size_t batch, std::size_t in_distan
     return {{{std::ptrdiff_t(length), 1, 1}}, {{std::ptrdiff_t(batch), std::ptrdiff_t(in_distance), std::ptrdiff_t(out_distance)}}};
 }
 
+// `batch` transforms of `length` with sample t of transform b at t * batch + b (both sides).
+fft::Layout interleaved(std::size_t length, std::size_t batch) {
+    return {{{std::ptrdiff_t(length), std::ptrdiff_t(batch), std::ptrdiff_t(batch)}}, {{std::ptrdiff_t(batch), 1, 1}}};
+}
+
 }  // namespace
 
 Boundary parse_boundary(const std::string& name) {
@@ -98,8 +103,30 @@ struct FrequencyAxisResampler::Workspace final : AxisWorkspace {
     AlignedVector<float> real;         // extended beams [t][b]
     fft::ComplexVector spectrum;       // r2c output [k][b]
     fft::ComplexVector evaluation;     // c2r input or chirp-z buffer [k][b]
-    AlignedVector<float> evaluated;    // c2r output [j][b] (FFTW path)
+    AlignedVector<float> evaluated;    // c2r output [j][b]
+    AlignedVector<float> dct_bins;     // DCT path: weighted DCT-II bins [k][b], k <= N'
 };
+
+namespace {
+
+// Beam b's samples into real[b * length + t]. Interleaved columns (adjacent
+// beams, the y and z axes) are read row by row, contiguously.
+void gather_beams(const BeamsIn& in, std::size_t m, float* real, std::size_t length) {
+    if (in.beam_stride == 1 && in.count > 1) {
+        for (std::size_t t = 0; t < m; ++t) {
+            const float* row = in.data + std::ptrdiff_t(t) * in.sample_stride;
+            for (std::size_t b = 0; b < in.count; ++b) real[b * length + t] = row[b];
+        }
+        return;
+    }
+    for (std::size_t b = 0; b < in.count; ++b) {
+        const float* src = in.data + std::ptrdiff_t(b) * in.beam_stride;
+        float* beam = real + b * length;
+        for (std::size_t t = 0; t < m; ++t) beam[t] = src[std::ptrdiff_t(t) * in.sample_stride];
+    }
+}
+
+}  // namespace
 
 FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const FrequencyOptions& options, fft::PlanCache& plans)
     : map_(map), options_(options) {
@@ -122,6 +149,14 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
                                     std::to_string(period_) + ") is not an FFT grid; use chirpz or auto");
     if (use_chirpz) chirp_length_ = fft::fast_length(kept_ + n);
     else grid_length_ = std::size_t(l_round);
+
+    if (options.boundary == Boundary::mirror && !options.beam_offsets && !use_chirpz && grid_length_ % 2 == 0) {
+        const double shift = (t0 + 0.5) / alpha - 0.5;
+        if (std::abs(shift - std::round(shift)) <= 1e-9 * std::max(1.0, std::abs(shift))) {
+            plan_dct(shift, plans);
+            return;
+        }
+    }
 
     const std::size_t longest = std::max({period_, evaluation_length(), n});
     batch_ = std::clamp<std::size_t>((std::size_t(1) << 17) / longest, 8, 256);
@@ -173,8 +208,61 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
     }
 }
 
+// The even extension x_e of period P = 2M has DFT X_k = exp(i pi k / P) C_k,
+// C = DCT-II(x); its real interpolant at position s is
+//   (1/P) [C_0 + 2 sum_k w_k C_k cos(pi k (s + 1/2) / M)].
+// At s_j = first + j step with s_j + 1/2 = (j + shift + 1/2) step and
+// M / step = L / 2 = N', that is (1/P) DCT-III_N'(w C)[j + shift]. Bin M (the
+// mirror's Nyquist: C_M = 0) and bin N' (the output's: cos = 0 at every output)
+// add nothing, so the bins are those of the general path below both.
+// Both DCTs run as FFTs of their own length (Makhoul 1980): DCT-II(x)_k =
+// 2 Re(exp(-i pi k / 2M) V_k) with V the DFT of x reordered (even samples
+// ascending, odd ones descending), and DCT-III(D) reordered back is the c2r of
+// (D_k - i D_(N'-k)) exp(i pi k / 2N'). The reorderings are folded into the
+// gather and the scatter; FFTW's own REDFT10/01 measured 2.5x slower here.
+void FrequencyAxisResampler::plan_dct(double shift, fft::PlanCache& plans) {
+    const std::size_t m = map_.input_size, n = map_.output_size;
+    dct_length_ = grid_length_ / 2;
+    grid_length_ = 0;
+    const std::size_t l = dct_length_;
+    // Interleaved batches of ~32 KiB per buffer (measured on R5's z axis: 32 beams of 240 run
+    // 2x faster than 256, whose buffers spill out of L1 at every butterfly stage).
+    batch_ = std::clamp<std::size_t>((std::size_t(1) << 13) / std::max({m, l, n}) / 8 * 8, 8, 64);
+    const std::size_t top = std::min({kept_, m - 1, l - 1});
+    const double edge = double(kept_) + 1.0;
+    dct_bin_factor_.resize(top + 1);
+    for (std::size_t k = 0; k <= top; ++k)
+        dct_bin_factor_[k] = Complex(std::polar(2.0 * window_weight(options_.window, double(k), edge) / double(period_),
+                                                -pi * double(k) / (2.0 * double(m))));
+    dct_twiddle_.resize(l / 2 + 1);
+    for (std::size_t k = 0; k <= l / 2; ++k) dct_twiddle_[k] = Complex(std::polar(1.0, pi * double(k) / (2.0 * double(l))));
+    dct_gather_.resize(m);
+    for (std::size_t t = 0; t < m; ++t) dct_gather_[t] = t % 2 == 0 ? t / 2 : m - 1 - (t - 1) / 2;
+    const std::ptrdiff_t period = 2 * std::ptrdiff_t(l), offset = std::llround(shift);
+    dct_scatter_.resize(n);
+    for (std::size_t j = 0; j < n; ++j) {
+        std::ptrdiff_t r = ((std::ptrdiff_t(j) + offset) % period + period) % period;
+        if (r >= std::ptrdiff_t(l)) r = period - 1 - r;  // DCT-III output is even about -1/2 and N' - 1/2
+        const std::size_t u = std::size_t(r);
+        dct_scatter_[j] = u % 2 == 0 ? u / 2 : l - 1 - (u - 1) / 2;
+    }
+    // Interleaved beams ([sample][beam]): the gather and scatter of y and z beams
+    // become row copies, and the per-bin loops run over beams with one factor.
+    forward_ = &plans.r2c(interleaved(m, batch_));
+    inverse_ = &plans.c2r(interleaved(l, batch_));
+}
+
 std::unique_ptr<AxisWorkspace> FrequencyAxisResampler::make_workspace() const {
     auto ws = std::make_unique<Workspace>();
+    if (uses_dct()) {
+        const std::size_t m = map_.input_size, l = dct_length_;
+        ws->real.assign(m * batch_, 0.0f);
+        ws->spectrum.assign((m / 2 + 1) * batch_, Complex(0.0f));
+        ws->dct_bins.assign((l + 1) * batch_, 0.0f);  // rows from the top kept bin on stay 0
+        ws->evaluation.assign((l / 2 + 1) * batch_, Complex(0.0f));
+        ws->evaluated.assign(l * batch_, 0.0f);
+        return ws;
+    }
     ws->real.assign(period_ * batch_, 0.0f);
     ws->spectrum.assign((period_ / 2 + 1) * batch_, Complex(0.0f));
     if (uses_chirpz()) {
@@ -188,10 +276,9 @@ std::unique_ptr<AxisWorkspace> FrequencyAxisResampler::make_workspace() const {
 
 void FrequencyAxisResampler::extend(const BeamsIn& in, float* real) const {
     const std::size_t m = map_.input_size, p = period_;
+    gather_beams(in, m, real, p);
     for (std::size_t b = 0; b < in.count; ++b) {
         float* beam = real + b * p;
-        const float* src = in.data + std::ptrdiff_t(b) * in.beam_stride;
-        for (std::size_t t = 0; t < m; ++t) beam[t] = src[std::ptrdiff_t(t) * in.sample_stride];
         if (!taper_.empty())
             for (std::size_t t = 0; t < m; ++t) beam[t] *= taper_[t];
         float* ext = beam + m;
@@ -259,8 +346,64 @@ void FrequencyAxisResampler::apply_with_offsets(const BeamsIn& in, const BeamsOu
     run(in, out, base, beam_offsets);
 }
 
+void FrequencyAxisResampler::run_dct(const BeamsIn& in, const BeamsOut& out, Workspace& ws) const {
+    const std::size_t m = map_.input_size, n = map_.output_size, l = dct_length_, top = dct_bin_factor_.size();
+    const std::size_t half_m = m / 2 + 1, half_l = l / 2 + 1, batch = batch_, count = in.count;
+    float* real = ws.real.data();
+    if (in.beam_stride == 1) {
+        for (std::size_t t = 0; t < m; ++t)
+            std::copy_n(in.data + std::ptrdiff_t(t) * in.sample_stride, count, real + dct_gather_[t] * batch);
+    } else {
+        for (std::size_t b = 0; b < count; ++b) {
+            const float* src = in.data + std::ptrdiff_t(b) * in.beam_stride;
+            for (std::size_t t = 0; t < m; ++t) real[dct_gather_[t] * batch + b] = src[std::ptrdiff_t(t) * in.sample_stride];
+        }
+    }
+    forward_->execute(real, ws.spectrum.data());
+
+    // d_k = w_k C_k / P = Re(factor_k V_k), V_k = conj(V_(M-k)) above M / 2.
+    const float* v = reinterpret_cast<const float*>(ws.spectrum.data());
+    float* d = ws.dct_bins.data();
+    for (std::size_t k = 0; k < top; ++k) {
+        const bool mirrored = k >= half_m;
+        const float fr = dct_bin_factor_[k].real(), fi = mirrored ? -dct_bin_factor_[k].imag() : dct_bin_factor_[k].imag();
+        const float* row = v + 2 * (mirrored ? m - k : k) * batch;
+        float* dk = d + k * batch;
+        for (std::size_t b = 0; b < batch; ++b) dk[b] = fr * row[2 * b] - fi * row[2 * b + 1];
+    }
+    // c2r input (d_k - i d_(N'-k)) exp(i pi k / 2N').
+    float* e = reinterpret_cast<float*>(ws.evaluation.data());
+    for (std::size_t k = 0; k < half_l; ++k) {
+        const float tr = dct_twiddle_[k].real(), ti = dct_twiddle_[k].imag();
+        const float* re = d + k * batch;
+        const float* im = d + (l - k) * batch;
+        float* ek = e + 2 * k * batch;
+        for (std::size_t b = 0; b < batch; ++b) {
+            ek[2 * b] = re[b] * tr + im[b] * ti;
+            ek[2 * b + 1] = re[b] * ti - im[b] * tr;
+        }
+    }
+    inverse_->execute(ws.evaluation.data(), ws.evaluated.data());
+
+    const float* y = ws.evaluated.data();
+    if (out.beam_stride == 1) {
+        for (std::size_t j = 0; j < n; ++j)
+            std::copy_n(y + dct_scatter_[j] * batch, out.count, out.data + std::ptrdiff_t(j) * out.sample_stride);
+        return;
+    }
+    for (std::size_t b = 0; b < out.count; ++b) {
+        float* dst = out.data + std::ptrdiff_t(b) * out.beam_stride;
+        for (std::size_t j = 0; j < n; ++j) dst[std::ptrdiff_t(j) * out.sample_stride] = y[dct_scatter_[j] * batch + b];
+    }
+}
+
 void FrequencyAxisResampler::run(const BeamsIn& in, const BeamsOut& out, AxisWorkspace& base, const double* beam_offsets) const {
     auto& ws = static_cast<Workspace&>(base);
+    if (uses_dct()) {
+        if (beam_offsets) throw std::logic_error("frequency resampling: per-beam offsets need FrequencyOptions::beam_offsets");
+        run_dct(in, out, ws);
+        return;
+    }
     const std::size_t n = map_.output_size;
     extend(in, ws.real.data());
     forward_->execute(ws.real.data(), ws.spectrum.data());

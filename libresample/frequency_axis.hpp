@@ -5,6 +5,10 @@
 // and offset. Where the output grid is a subgrid of a periodic grid of integer
 // length L = P / step, one inverse FFT of length L does it; otherwise the
 // chirp-z transform (Bluestein) evaluates it with FFTs of length >= K + N.
+// With the mirror boundary on a grid that is symmetric like the input's (the
+// centred grid of an integer number of outputs per input extent), the even
+// extension's spectrum is a DCT-II of the beam and the evaluation a DCT-III:
+// half the transform lengths and real arithmetic, the same interpolant.
 // Minification keeps only the components below the output's Nyquist
 // frequency (anti-aliased downsampling).
 #include <string>
@@ -38,6 +42,9 @@ struct FrequencyOptions {
     Boundary boundary = Boundary::mirror;
     SpectralWindow window = SpectralWindow::none;
     FftPath path = FftPath::automatic;
+    // apply_with_offsets will be called: keep the general path (per-beam
+    // offsets break the symmetry the DCT path needs).
+    bool beam_offsets = false;
 };
 
 // [LME]: a window is unnecessary below magnification 2; Welch above.
@@ -62,9 +69,10 @@ public:
     void apply_with_offsets(const BeamsIn& in, const BeamsOut& out, AxisWorkspace& ws, const double* beam_offsets) const;
 
     bool uses_chirpz() const { return chirp_length_ != 0; }
+    bool uses_dct() const { return dct_length_ != 0; }
     std::size_t period() const { return period_; }
-    // Transform length of the evaluation: L (FFTW path) or the chirp-z length.
-    std::size_t evaluation_length() const { return uses_chirpz() ? chirp_length_ : grid_length_; }
+    // Transform length of the evaluation: L (FFTW path), L / 2 (DCT path) or the chirp-z length.
+    std::size_t evaluation_length() const { return uses_chirpz() ? chirp_length_ : uses_dct() ? dct_length_ : grid_length_; }
     std::size_t kept_bins() const { return kept_ + 1; }
 
 private:
@@ -72,6 +80,8 @@ private:
     void extend(const BeamsIn& in, float* real) const;
     void evaluate(Workspace& ws, std::size_t count, const double* beam_offsets) const;
     void run(const BeamsIn& in, const BeamsOut& out, AxisWorkspace& ws, const double* beam_offsets) const;
+    void run_dct(const BeamsIn& in, const BeamsOut& out, Workspace& ws) const;
+    void plan_dct(double shift, fft::PlanCache& plans);
 
     AxisMap map_;
     FrequencyOptions options_;
@@ -79,14 +89,19 @@ private:
     std::size_t kept_ = 0;          // highest kept bin K
     std::size_t grid_length_ = 0;   // L for the FFTW path
     std::size_t chirp_length_ = 0;  // FFT length for the chirp-z path (0 = FFTW path)
+    std::size_t dct_length_ = 0;    // L / 2 for the DCT path (0 = not that path)
+    std::vector<fft::Complex> dct_bin_factor_;  // DCT path, per kept bin: 2 exp(-i pi k / 2M) w_k / P
+    std::vector<fft::Complex> dct_twiddle_;     // DCT path: exp(i pi k / 2N'), k <= N' / 2
+    std::vector<std::size_t> dct_gather_;       // DCT path: input sample t -> its place in the reordered beam
+    std::vector<std::size_t> dct_scatter_;      // DCT path: output sample j -> its place in the c2r output
     std::size_t batch_ = 0;
     std::vector<fft::Complex> bin_factor_;    // per kept bin: weight, window, phase of the offset, 1/P
     std::vector<float> taper_;                // boundary = window: the spatial taper
     std::vector<float> compensation_;         // boundary = window: 1 / interpolated taper per output
     std::vector<fft::Complex> chirp_out_;     // w^(j^2/2) per output sample
     fft::ComplexVector chirp_kernel_;         // DFT of w^(-m^2/2), scaled by 1/length
-    const fft::Plan* forward_ = nullptr;      // r2c of the extended beams
-    const fft::Plan* inverse_ = nullptr;      // c2r of length L, or c2c backward (chirp-z)
+    const fft::Plan* forward_ = nullptr;      // r2c of the extended beams (DCT path: of the reordered beams)
+    const fft::Plan* inverse_ = nullptr;      // c2r of length L (DCT path: L / 2), or c2c backward (chirp-z)
     const fft::Plan* chirp_forward_ = nullptr;
 };
 

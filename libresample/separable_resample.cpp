@@ -39,7 +39,7 @@ SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid
         if (frequency) {
             FrequencyOptions fo{options.boundary, options.window.value_or(default_spectral_window(map.magnification())), options.fft};
             const FrequencyAxisResampler op(map, fo, plans);
-            step.operation = op.uses_chirpz() ? "chirpz" : "fftw";
+            step.operation = op.uses_chirpz() ? "chirpz" : op.uses_dct() ? "fftw-dct" : "fftw";
             step.window = spectral_window_name(fo.window);
             step.transform_length = op.evaluation_length();
             next = apply_along_axis(*current, axis, op, threads);

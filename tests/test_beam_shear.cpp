@@ -156,7 +156,9 @@ TEST_CASE("frequency axis: per-beam offsets equal shifted maps, and no offsets c
         const std::size_t n = 41;
         const AxisMap base{m, n, 0.25, step};
         const double offsets[beams] = {0.0, 1.5, -3.25, 17.0, 100.125};
-        const FrequencyAxisResampler shifted_op(base, {}, plans);
+        FrequencyOptions shifted_options;
+        shifted_options.beam_offsets = true;
+        const FrequencyAxisResampler shifted_op(base, shifted_options, plans);
         std::vector<float> with_offsets(n * beams), without(n * beams);
         auto ws = shifted_op.make_workspace();
         shifted_op.apply_with_offsets({in.data(), 1, std::ptrdiff_t(m), beams}, {with_offsets.data(), 1, std::ptrdiff_t(n), beams}, *ws, offsets);

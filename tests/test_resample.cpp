@@ -320,3 +320,59 @@ TEST_CASE("chirp-z and FFTW paths agree where both apply", "[resample]") {
     CHECK_THROWS_AS(resample_separable(in, plan_output_grid(g, odd), freq(Boundary::mirror, SpectralWindow::none, FftPath::fftw), plans, 1),
                     std::invalid_argument);
 }
+
+TEST_CASE("mirror boundary: the DCT path computes the same interpolant as the general FFT path", "[resample]") {
+    // Both evaluate (1/P) sum_k w_k X_k exp(2 pi i k s / P) of the even extension; they differ only in
+    // float rounding: a few eps times log2(length) per transform, far below 1e-5 of the signal's range,
+    // while a wrong bin, phase or reflection would be off by O(1).
+    fft::PlanCache plans(1, fft::Rigor::estimate);
+    struct Case {
+        std::size_t m, n;
+        double step;
+        std::ptrdiff_t shift;  // output j at input (j + shift + 1/2) step - 1/2
+        SpectralWindow window;
+    };
+    const std::vector<Case> cases{
+        {64, 240, 64.0 / 240.0, 0, SpectralWindow::none},   // R5's z axis
+        {40, 128, 0.3125, 0, SpectralWindow::welch},         // R1's 3.2x
+        {40, 68, 40.0 / 68.0, 0, SpectralWindow::none},      // 1.7x
+        {37, 74, 0.5, 0, SpectralWindow::hann},              // odd input length
+        {60, 24, 2.5, 0, SpectralWindow::none},              // minification: bins above the new Nyquist dropped
+        {40, 100, 0.5, -10, SpectralWindow::none},           // a grid reaching 5 input samples past each end
+        {40, 50, 0.5, 7, SpectralWindow::blackman},          // shifted into the interior
+        {1, 3, 1.0 / 3.0, 0, SpectralWindow::none},          // single-sample beams
+        {2, 5, 0.4, 0, SpectralWindow::none},
+        {3, 6, 0.5, 0, SpectralWindow::welch}};
+    for (const Case& c : cases) {
+        const AxisMap map{c.m, c.n, (double(c.shift) + 0.5) * c.step - 0.5, c.step};
+        FrequencyOptions dct_options, general_options;
+        dct_options.window = general_options.window = c.window;
+        general_options.beam_offsets = true;  // keeps the general r2c path
+        const FrequencyAxisResampler dct(map, dct_options, plans), general(map, general_options, plans);
+        INFO("m " << c.m << " n " << c.n << " step " << c.step << " shift " << c.shift);
+        REQUIRE(dct.uses_dct());
+        REQUIRE_FALSE(general.uses_dct());
+        // 19 beams, interleaved (beam stride 1, as y and z beams are) and contiguous (as x beams are).
+        const std::size_t beams = 19;
+        std::vector<float> rows(c.m * beams), columns(c.m * beams);
+        float range = 0.0f;
+        for (std::size_t b = 0; b < beams; ++b)
+            for (std::size_t t = 0; t < c.m; ++t) {
+                const float v = float(std::cos(0.9 * double(t) + 0.7 * double(b)) + 0.3 * std::sin(2.9 * double(t)) + 0.05 * double(b));
+                rows[b * c.m + t] = columns[t * beams + b] = v;
+                range = std::max(range, std::abs(v));
+            }
+        std::vector<float> a(c.n * beams), b_rows(c.n * beams), b_columns(c.n * beams);
+        auto ws_general = general.make_workspace(), ws_dct = dct.make_workspace();
+        general.apply({rows.data(), 1, std::ptrdiff_t(c.m), beams}, {a.data(), 1, std::ptrdiff_t(c.n), beams}, *ws_general);
+        dct.apply({rows.data(), 1, std::ptrdiff_t(c.m), beams}, {b_rows.data(), 1, std::ptrdiff_t(c.n), beams}, *ws_dct);
+        dct.apply({columns.data(), std::ptrdiff_t(beams), 1, beams}, {b_columns.data(), std::ptrdiff_t(beams), 1, beams}, *ws_dct);
+        double worst = 0.0;
+        for (std::size_t b = 0; b < beams; ++b)
+            for (std::size_t j = 0; j < c.n; ++j) {
+                worst = std::max(worst, double(std::abs(a[b * c.n + j] - b_rows[b * c.n + j])));
+                worst = std::max(worst, double(std::abs(a[b * c.n + j] - b_columns[j * beams + b])));
+            }
+        CHECK(worst <= 1e-5 * double(range));
+    }
+}
