@@ -15,8 +15,10 @@ add_executable(fovea_unit_tests
   test_kernels.cpp
   test_projection.cpp
   test_wavelets.cpp
+  test_stability_zones.cpp
 )
 target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
+target_compile_definitions(fovea_unit_tests PRIVATE FOVEA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " PROPERTIES LABELS unit)
 
 # Gradient estimators (issue 6): library only, fast to link.
@@ -59,3 +61,4 @@ target_link_libraries(fovea_rotate_tests PRIVATE fovea_resample Catch2::Catch2Wi
 catch_discover_tests(fovea_rotate_tests TEST_PREFIX "rotate: " PROPERTIES LABELS unit)
 add_subdirectory(itk)
 include(cli_rotate.cmake)
+include(cli_stability.cmake)

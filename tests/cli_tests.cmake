@@ -233,7 +233,7 @@ set_tests_properties("resample: uint8 output warns how many samples were clamped
 add_test(NAME "resample: periodic boundary on a CT with a strong end-to-end step warns"
   COMMAND ${BIN}/resample-iso ${CHEST} -o ${WORK}/chest-periodic.nrrd --spacing 12,12,5 --boundary periodic)
 set_tests_properties("resample: periodic boundary on a CT with a strong end-to-end step warns" PROPERTIES LABELS "cli;shared"
-  PASS_REGULAR_EXPRESSION "warning: axis 2 has a strong step between its first and last samples")
+  PASS_REGULAR_EXPRESSION "warning: axis 2: its first and last samples differ by [0-9.e+]+x the typical neighbour step")
 
 # --- Reports and the common options ---
 add_test(NAME "report: phantom --report has parameters, geometry, stages, peak memory"

@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "tools/common/errors.hpp"
+#include "tools/common/stability_zones.hpp"
 #include "tools/spectrum_cache.hpp"
 
 namespace fovea {
@@ -28,7 +29,7 @@ void add_projection_params(cli::ParamTable& params, ProjectionOptions& opt) {
     params.add("pad", opt.pad, "Zero padding as a fraction of each axis (0.2 with cubic, 1.0 with linear [W&R])").at_least(0.0).at_most(4.0);
     params.add("interp", opt.interp,
                "Spectrum interpolation; bspline3 (prefiltered, no extra cost per view) measured about 2x more accurate than "
-               "cubic at 20 % padding (docs/benchmarks.md)")
+               "cubic at 20 % padding (docs/benchmarks_fvr.md)")
         .one_of({"linear", "cubic", "bspline3"});
     params.add("oversample", opt.oversample, "Slice sampling step F0/OVERSAMPLE: the 2-D FFT spans this many volume extents").at_least(1.0).at_most(8.0);
     params.add("premultiply", opt.premultiply, "Divide the volume by the kernel's spatial transform: removes dishing, raises aliasing");
@@ -96,6 +97,14 @@ void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& opt, c
 }
 
 VolumeSpectrum volume_spectrum(ToolContext& ctx, const Volume& volume, const ProjectionOptions& opt) {
+    if (const double limit = stability::fvr_min_pad(opt.interp); opt.pad < limit) {
+        char text[320];
+        std::snprintf(text, sizeof text,
+                      "--interp %s with --pad %.3g (under %.2g): aliasing makes the projection over 2x less accurate "
+                      "than the defaults, --interp bspline3 --pad 0.2 (docs/stability.md)%s",
+                      opt.interp.c_str(), opt.pad, limit, opt.interp == "linear" ? "; or use --pad 1" : "");
+        ctx.warn(text);
+    }
     SpectrumOptions so;
     so.pad = opt.pad;
     so.interp = parse_spectrum_interp(opt.interp);

@@ -2,19 +2,50 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "libresample/separable_resample.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/nan_policy.hpp"
+#include "tools/common/stability_zones.hpp"
 #include "tools/volume_io/volume_io.hpp"
 
 namespace fovea {
 namespace {
 
-// A periodic boundary on data whose ends differ by several typical neighbour
-// steps rings visibly (Gibbs at the wrap-around jump).
-constexpr double periodic_jump_warning = 2.0;
+std::string two_digits(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.2g", v);
+    return text;
+}
+
+// The parameter choices that docs/stability.md measured as failing, each one line (stability_zones.hpp).
+void warn_failure_zones(ToolContext& ctx, const Volume& input, const ResampleGrid& grid, const std::string& method,
+                        Boundary boundary) {
+    for (int a = 0; a < 3; ++a) {
+        const AxisMap& map = grid.axes[a];
+        if (map.identity()) continue;
+        const std::string axis = "axis " + std::to_string(a);
+        if (method == "freq" && boundary == Boundary::periodic) {
+            const double jump = end_to_end_jump(input, a);
+            ctx.report_extra()["end_to_end_jump"][std::to_string(a)] = jump;
+            if (jump > stability::periodic_jump)
+                ctx.warn(axis + ": its first and last samples differ by " + two_digits(jump) +
+                         "x the typical neighbour step (over " + two_digits(stability::periodic_jump) +
+                         "): --boundary periodic wraps that jump around and rings near both ends (docs/stability.md); "
+                         "--boundary mirror avoids it");
+        }
+        if (method == "freq" && map.input_size < stability::freq_min_axis_samples)
+            ctx.warn(axis + " has only " + std::to_string(map.input_size) +
+                     " samples: freq over/undershoots the input's range by over 5 % there (docs/stability.md); "
+                     "--method linear does not");
+        if (method != "freq" && method != "nearest" && map.magnification() <= stability::spatial_max_minification)
+            ctx.warn(axis + ": --method " + method + " minifies (factor " + two_digits(map.magnification()) +
+                     ") without low-pass filtering: components above the new Nyquist frequency alias "
+                     "(docs/stability.md); --method freq removes them");
+    }
+}
 
 GridRequest grid_request(const ResampleIsoOptions& opt, ToolContext* ctx) {
     GridRequest r;
@@ -107,14 +138,7 @@ Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& i
     if (opt.window != "auto") so.window = parse_spectral_window(opt.window);
     so.fft = parse_fft_path(opt.fft);
 
-    if (opt.method == "freq" && so.boundary == Boundary::periodic)
-        for (int a = 0; a < 3; ++a)
-            if (!grid.axes[a].identity())
-                if (const double jump = end_to_end_jump(input, a);
-                    (ctx.report_extra()["end_to_end_jump"][std::to_string(a)] = jump, jump > periodic_jump_warning))
-                    ctx.warn("axis " + std::to_string(a) + " has a strong step between its first and last samples (" +
-                             std::to_string(int(std::lround(jump))) +
-                             "x the typical step between neighbours): --boundary periodic will ring; mirror avoids it");
+    warn_failure_zones(ctx, input, grid, opt.method, so.boundary);
 
     const ValueRange input_range = value_range(input);
     SeparableResult result = [&] {
