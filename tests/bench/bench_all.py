@@ -57,6 +57,8 @@ def part_command(name, args, out_dir, md_dir):
         cmd.append("--smoke")
     elif args.runs and part["runs"]:
         cmd += ["--runs", str(args.runs)]
+    if args.quiet_wait is not None and name in ("resample", "fvr"):
+        cmd += ["--quiet-wait", str(args.quiet_wait)]
     return cmd
 
 
@@ -331,6 +333,8 @@ def main():
     ap.add_argument("--smoke", action="store_true", help="tiny sizes, one run each, no speed judgement (CI)")
     ap.add_argument("--only", help="comma-separated parts: " + ",".join(PARTS))
     ap.add_argument("--runs", type=int, help="timed runs per measurement (each part's default otherwise, >= 5)")
+    ap.add_argument("--quiet-wait", type=float, help="resample and fvr parts: wait at most this many seconds for a "
+                    "quiet machine before each case (their default: 300)")
     ap.add_argument("--collect-only", action="store_true", help="only rebuild results.json, the chart and the markdown")
     args = ap.parse_args()
     args.only = [p.strip() for p in args.only.split(",")] if args.only else list(PARTS)
