@@ -47,7 +47,7 @@ SliceSpectrum extract_slice(const VolumeSpectrum& s, const Detector& det, double
     const double dxi = 1.0 / (double(wf) * p), deta = 1.0 / (double(hf) * p);
     // Phase to the image grid's origin (pixel 0,0) and the 2-D inverse FT's frequency step.
     const Vec3 to_image = p00 - s.shifted_origin();
-    const Kernel kernel = s.kernel();
+    const SpectrumInterp interp = s.options.interp;
     const int taps = s.options.interp == SpectrumInterp::linear ? 2 : 4;
     const double voxel =
         s.geometry.spacing[0] * s.geometry.spacing[1] * s.geometry.spacing[2] * std::abs(determinant(s.geometry.direction));
@@ -56,11 +56,22 @@ SliceSpectrum extract_slice(const VolumeSpectrum& s, const Detector& det, double
     const std::ptrdiff_t stored_x = std::ptrdiff_t(s.padded[0] / 2 + 1), n1 = std::ptrdiff_t(s.padded[1]),
                          n2 = std::ptrdiff_t(s.padded[2]);
 
+    // The phase exp(2 pi i q . to_image) of q = m dxi axis_x + n deta axis_y is a column factor times a row factor.
+    std::vector<std::complex<double>> column_phase(hw);
+    const double column_turns = dxi * dot(det.axis_x, to_image), row_turns = deta * dot(det.axis_y, to_image);
+    for (std::size_t m = 0; m < hw; ++m)
+        column_phase[m] = std::polar(voxel * dxi * deta, 2.0 * pi * std::fmod(double(m) * column_turns, 1.0));
+
     parallel_for(hf, threads, [&](std::size_t row) {
         const std::ptrdiff_t n = row <= hf / 2 ? std::ptrdiff_t(row) : std::ptrdiff_t(row) - std::ptrdiff_t(hf);
+        const std::complex<double> row_phase = std::polar(1.0, 2.0 * pi * std::fmod(double(n) * row_turns, 1.0));
         for (std::size_t m = 0; m < hw; ++m) {
-            const Vec3 q = (double(m) * dxi) * det.axis_x + (double(n) * deta) * det.axis_y;
-            const Vec3 b = double(m) * bin_dx + double(n) * bin_dy;
+            Vec3 b = double(m) * bin_dx + double(n) * bin_dy;
+            // The stored half holds x bins >= 0; a real volume's spectrum (and its prefiltered
+            // coefficients) is conjugate-symmetric and the kernels are even, so the value at b is the
+            // conjugate of the value at -b, whose x taps (but near x bin 0) lie in the stored half.
+            const bool mirrored = b[0] < 0.0;
+            if (mirrored) b = -1.0 * b;
             // Beyond the volume's Nyquist frequency the sampled volume has no content; the
             // periodic DFT would hand back aliased replicas there.
             if (std::abs(b[0]) > nyquist[0] || std::abs(b[1]) > nyquist[1] || std::abs(b[2]) > nyquist[2]) {
@@ -70,8 +81,9 @@ SliceSpectrum extract_slice(const VolumeSpectrum& s, const Detector& det, double
             std::ptrdiff_t first[3];
             float w[3][4];
             for (int a = 0; a < 3; ++a) {
-                first[a] = std::ptrdiff_t(std::floor(b[a])) - (taps / 2 - 1);
-                for (int t = 0; t < taps; ++t) w[a][t] = float(kernel.value(b[a] - double(first[a] + t)));
+                const double base = std::floor(b[a]);
+                first[a] = std::ptrdiff_t(base) - (taps / 2 - 1);
+                spectrum_weights(interp, b[a] - base, w[a]);
             }
             std::complex<float> sum = 0.0f;
             if (first[0] >= 0 && first[0] + taps <= stored_x) {
@@ -96,8 +108,8 @@ SliceSpectrum extract_slice(const VolumeSpectrum& s, const Detector& det, double
                         for (int tx = 0; tx < taps; ++tx) sum += (w[0][tx] * wyz) * s.bin(first[0] + tx, first[1] + ty, first[2] + tz);
                     }
             }
-            const std::complex<double> g = std::complex<double>(sum) * std::polar(voxel * dxi * deta, 2.0 * pi * dot(q, to_image));
-            plane[m + hw * row] = fft::Complex(g);
+            if (mirrored) sum = std::conj(sum);
+            plane[m + hw * row] = fft::Complex(std::complex<double>(sum) * (column_phase[m] * row_phase));
         }
     });
     return slice;

@@ -43,6 +43,32 @@ struct VolumeSpectrum {
     std::complex<double> sample(const Vec3& q) const;
 };
 
+// kernel()'s weights of the taps floor(b) - 1 .. floor(b) + 2 (linear: floor(b),
+// floor(b) + 1) for f = b - floor(b) in [0, 1): the kernel at distances 1 + f,
+// f, 1 - f, 2 - f, each on its known piece (slice extraction needs 12 per sample;
+// Kernel::value's branches and call cost a third of its time).
+inline void spectrum_weights(SpectrumInterp interp, double f, float* w) {
+    switch (interp) {
+        case SpectrumInterp::linear:
+            w[0] = float(1.0 - f), w[1] = float(f);
+            return;
+        case SpectrumInterp::cubic: {  // Keys, a = -0.5
+            constexpr double a = -0.5;
+            const double g = 1.0 - f;
+            const auto inner = [](double t) { return ((a + 2.0) * t - (a + 3.0)) * t * t + 1.0; };  // |x| <= 1
+            const auto outer = [](double t) { return a * (((t - 5.0) * t + 8.0) * t - 4.0); };      // 1 <= |x| <= 2
+            w[0] = float(outer(1.0 + f)), w[1] = float(inner(f)), w[2] = float(inner(g)), w[3] = float(outer(1.0 + g));
+            return;
+        }
+        case SpectrumInterp::bspline3: {
+            const double g = 1.0 - f;
+            w[0] = float(g * g * g / 6.0), w[1] = float(2.0 / 3.0 + f * f * (f / 2.0 - 1.0));
+            w[2] = float(2.0 / 3.0 + g * g * (g / 2.0 - 1.0)), w[3] = float(f * f * f / 6.0);
+            return;
+        }
+    }
+}
+
 // k mod n in [0, n): DFT indices of any sign.
 inline std::ptrdiff_t wrap_index(std::ptrdiff_t k, std::ptrdiff_t n) {
     const std::ptrdiff_t r = k % n;

@@ -932,3 +932,33 @@ TEST_CASE("view_direction, turntable and default_detector conventions", "[projec
         CHECK(c.width == std::size_t(std::ceil(diagonal / 2.0)));
     }
 }
+
+TEST_CASE("slice extraction weights equal the spectrum kernel's values", "[fvr]") {
+    // spectrum_weights evaluates each tap on its known piece of the kernel; Kernel::value picks the
+    // piece by |x|. Same polynomials in double, rounded to float: equal to float rounding (2^-24).
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> position(-40.0, 40.0);
+    for (SpectrumInterp interp : {SpectrumInterp::linear, SpectrumInterp::cubic, SpectrumInterp::bspline3}) {
+        VolumeSpectrum s;
+        s.options.interp = interp;
+        const Kernel kernel = s.kernel();
+        const int taps = interp == SpectrumInterp::linear ? 2 : 4;
+        double worst = 0.0, total = 0.0;
+        for (int i = 0; i < 20000; ++i) {
+            const double b = i == 0 ? 3.0 : position(rng);  // i = 0: on a bin
+            const double base = std::floor(b);
+            const std::ptrdiff_t first = std::ptrdiff_t(base) - (taps / 2 - 1);
+            float w[4];
+            spectrum_weights(interp, b - base, w);
+            double sum = 0.0;
+            for (int t = 0; t < taps; ++t) {
+                worst = std::max(worst, std::abs(double(w[t]) - kernel.value(b - double(first + t))));
+                sum += w[t];
+            }
+            total = std::max(total, std::abs(sum - 1.0));
+        }
+        INFO(spectrum_interp_name(interp));
+        CHECK(worst < 1e-7);
+        CHECK(total < 1e-6);  // partition of unity, as every kernel here has
+    }
+}
