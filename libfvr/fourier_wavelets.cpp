@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <complex>
+#include <map>
 #include <numbers>
 #include <stdexcept>
 #include <utility>
@@ -234,6 +235,58 @@ void ProgressiveReconstruction::add_details(std::size_t j, const ComplexVector* 
 }
 
 SliceSpectrum ProgressiveReconstruction::spectrum() const { return SliceSpectrum{width_, height_, half_}; }
+
+namespace {
+
+// phi_M's taps grouped by position mod 2^M: group[r] holds (position, weight) with position = r (mod 2^M),
+// so output pixel n meets exactly the taps of group[n mod 2^M], at coefficients (n - position) / 2^M.
+std::vector<std::vector<std::pair<std::ptrdiff_t, double>>> iterated_low_taps(Wavelet w, std::size_t levels) {
+    const WaveletFilters f = wavelet_filters(w);
+    std::map<std::ptrdiff_t, double> phi{{0, 1.0}};
+    for (std::size_t i = 0; i < levels; ++i) {
+        std::map<std::ptrdiff_t, double> next;
+        for (const auto& [position, weight] : phi)
+            for (std::size_t t = 0; t < f.synthesis_low.size(); ++t)
+                if (f.synthesis_low[t] != 0.0)
+                    next[position + (std::ptrdiff_t(t) - f.synthesis_origin) * std::ptrdiff_t(pow2(i))] += weight * f.synthesis_low[t];
+        phi = std::move(next);
+    }
+    const std::ptrdiff_t step = std::ptrdiff_t(pow2(levels));
+    std::vector<std::vector<std::pair<std::ptrdiff_t, double>>> groups(pow2(levels));
+    for (const auto& [position, weight] : phi) groups[std::size_t(wrap_index(position, step))].emplace_back(position, weight);
+    return groups;
+}
+
+}  // namespace
+
+std::vector<float> approximation_image(const ComplexVector& c_m, std::size_t width, std::size_t height, Wavelet w,
+                                       std::size_t levels, std::size_t out_width, std::size_t out_height, fft::PlanCache& plans) {
+    check_levels(width, height, w, levels);
+    if (out_width > width || out_height > height) throw std::invalid_argument("approximation_image: crop larger than the grid");
+    const std::size_t bw = width >> levels, bh = height >> levels;
+    const std::vector<float> c = band_to_spatial(c_m, bw, bh, plans);
+    const auto groups = iterated_low_taps(w, levels);
+    const std::ptrdiff_t step = std::ptrdiff_t(pow2(levels));
+    // Along x: (out_width) x bh; then along y.
+    std::vector<double> rows(out_width * bh, 0.0);
+    for (std::size_t x = 0; x < out_width; ++x)
+        for (const auto& [position, weight] : groups[x % std::size_t(step)]) {
+            const std::size_t j = std::size_t(wrap_index(std::ptrdiff_t(x) - position, std::ptrdiff_t(width)) / step);
+            for (std::size_t y = 0; y < bh; ++y) rows[x + out_width * y] += weight * double(c[j + bw * y]);
+        }
+    std::vector<float> image(out_width * out_height);
+    for (std::size_t y = 0; y < out_height; ++y) {
+        float* out = image.data() + out_width * y;
+        std::vector<double> sum(out_width, 0.0);
+        for (const auto& [position, weight] : groups[y % std::size_t(step)]) {
+            const std::size_t j = std::size_t(wrap_index(std::ptrdiff_t(y) - position, std::ptrdiff_t(height)) / step);
+            const double* in = rows.data() + out_width * j;
+            for (std::size_t x = 0; x < out_width; ++x) sum[x] += weight * in[x];
+        }
+        for (std::size_t x = 0; x < out_width; ++x) out[x] = float(sum[x]);
+    }
+    return image;
+}
 
 std::vector<float> band_to_spatial(const ComplexVector& band, std::size_t w, std::size_t h, fft::PlanCache& plans) {
     if (band.size() != w * h) throw std::invalid_argument("band_to_spatial: band is not w x h");

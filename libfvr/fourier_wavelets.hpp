@@ -120,6 +120,16 @@ private:
     fft::ComplexVector half_;  // (W/2+1) x H
 };
 
+// The level-M image from C^M alone, computed in space: pixel n gets
+// sum_j c^M[j] phi_M(n - 2^M j) (periodic on the W x H grid, separable), with
+// c^M = C^M's inverse DFT and phi_M = h (*) up2(h) (*) ... (*) up_{2^(M-1)}(h) the
+// iterated synthesis low-pass filter: the same image as add_approximation()
+// then slice_image(), for a (W/2^M) x (H/2^M) inverse FFT and a few taps per
+// pixel instead of a W x H one. Only pixels x < out_width, y < out_height (the
+// detector's crop), x fastest.
+std::vector<float> approximation_image(const fft::ComplexVector& c_m, std::size_t width, std::size_t height, Wavelet w,
+                                       std::size_t levels, std::size_t out_width, std::size_t out_height, fft::PlanCache& plans);
+
 // A band's full-plane DFT -> its real coefficient image (inverse DFT / (w h)),
 // and back (forward DFT, full plane). Both w x h, x fastest.
 std::vector<float> band_to_spatial(const fft::ComplexVector& band, std::size_t w, std::size_t h, fft::PlanCache& plans);

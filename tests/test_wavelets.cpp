@@ -336,3 +336,26 @@ TEST_CASE("wavelet levels, names and errors", "[wavelet]") {
     CHECK(std::string(wavelet_name(Wavelet::bspline2)) == "bspline2");
     CHECK_THROWS_AS(parse_wavelet("db4"), std::invalid_argument);
 }
+
+TEST_CASE("the level-M image computed in space equals the Fourier reconstruction from C^M", "[wavelet]") {
+    // Both are sum_j c^M[j] phi_M(n - 2^M j) on the periodic grid; they differ by float rounding
+    // (a W x H inverse FFT against a small one and a few taps in double), far below 1e-5.
+    fft::PlanCache plans(1, fft::Rigor::estimate);
+    for (const Size& s : sizes)
+        for (std::size_t m = 1; m <= std::min<std::size_t>(3, max_levels(s.w, s.h, s.wavelet)); ++m) {
+            INFO(wavelet_name(s.wavelet) << " " << s.w << " x " << s.h << ", M = " << m);
+            const Case c = random_case(s.w, s.h, plans, 5u);
+            const FourierWaveletBands b = fourier_wavelet_decompose(c.slice, s.wavelet, m, 1);
+            ProgressiveReconstruction pr(s.w, s.h, s.wavelet, m, 1);
+            pr.add_approximation(b.approximation);
+            const AlignedVector<float> fourier = image_of(pr.spectrum(), plans);
+            // A crop like a detector's: fewer columns and rows than the grid.
+            const std::size_t cw = s.w - 7, ch = s.h - 3;
+            const std::vector<float> space = approximation_image(b.approximation, s.w, s.h, s.wavelet, m, cw, ch, plans);
+            REQUIRE(space.size() == cw * ch);
+            std::vector<double> expected(cw * ch);
+            for (std::size_t y = 0; y < ch; ++y)
+                for (std::size_t x = 0; x < cw; ++x) expected[x + cw * y] = fourier[x + s.w * y];
+            CHECK(relative_rms(space, expected) < 1e-5);
+        }
+}

@@ -1,5 +1,6 @@
 #include "tools/wavelet_preview_step.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -14,9 +15,7 @@ namespace {
 
 double link_seconds(std::size_t bytes) { return double(bytes) * 8.0 / 1e6; }  // a 1 Mbit/s link
 
-Volume level_image(ToolContext& ctx, const ProgressiveReconstruction& recon, const Detector& det, const WaveletPreviewOptions& opt,
-                   std::size_t level) {
-    Volume image = slice_image(recon.spectrum(), det, ctx.plans(1));
+Volume labelled(Volume image, const WaveletPreviewOptions& opt, std::size_t level) {
     image.metadata["fovea_wavelet_level"] = std::to_string(level);
     image.metadata["fovea_projection"] = "fourier-wavelet (" + opt.wavelet + ", " + opt.projection.interp + ")";
     image.metadata["units"] = "intensity x mm";
@@ -142,11 +141,15 @@ Volume WaveletPreviewStep::run(ToolContext& ctx, Volume volume, const std::strin
     };
 
     ProgressiveReconstruction recon(slice.width, slice.height, wavelet, levels, ctx.threads());
-    Volume image;
+    Volume image(det.geometry());
     {
+        // The first preview in space, from C^M alone (a small inverse FFT): it need not wait for a
+        // full-size one. The detail levels then accumulate in Fourier space (non-pyramidal).
         auto stage = ctx.stage("level " + std::to_string(levels) + " (approximation)");
-        recon.add_approximation(bands.approximation);
-        image = level_image(ctx, recon, det, opt, levels);
+        const std::vector<float> pixels =
+            approximation_image(bands.approximation, slice.width, slice.height, wavelet, levels, det.width, det.height, plans);
+        std::copy(pixels.begin(), pixels.end(), image.samples.begin());
+        image = labelled(std::move(image), opt, levels);
     }
     write_level(ctx, image, output, levels, opt);
     nlohmann::json approximation{{"level", levels}, {"band", "C" + std::to_string(levels)}};
@@ -156,8 +159,9 @@ Volume WaveletPreviewStep::run(ToolContext& ctx, Volume volume, const std::strin
         nlohmann::json entry{{"level", j - 1}, {"band", "D" + std::to_string(j)}};
         {
             auto stage = ctx.stage("level " + std::to_string(j - 1));
+            if (j == levels) recon.add_approximation(bands.approximation);
             recon.add_details(j, &bands.details[(j - 1) * 3]);
-            image = level_image(ctx, recon, det, opt, j - 1);
+            image = labelled(slice_image(recon.spectrum(), det, plans), opt, j - 1);
         }
         write_level(ctx, image, output, j - 1, opt);
         if (!opt.stream.empty())
