@@ -64,24 +64,25 @@ void check_levels(std::size_t width, std::size_t height, Wavelet w, std::size_t 
                                 std::to_string(most) + size);
 }
 
-// Full w x h plane from the half plane (w/2+1) x h times `scale`; the DC and
-// Nyquist columns are made Hermitian (what c2r reads of them).
+// Row ky of the full w x h plane of the half plane (w/2+1) x h, times `scale`;
+// the DC and Nyquist columns are made Hermitian (what c2r reads of them).
+void full_row(const Complex* half, std::size_t w, std::size_t h, std::size_t ky, float scale, Complex* out) {
+    const std::size_t hw = w / 2 + 1, my = (h - ky) % h;
+    for (std::size_t kx = 0; kx < w; ++kx) {
+        Complex v;
+        if (kx == 0 || 2 * kx == w)
+            v = 0.5f * (half[kx + hw * ky] + std::conj(half[kx + hw * my]));
+        else if (kx < hw)
+            v = half[kx + hw * ky];
+        else
+            v = std::conj(half[(w - kx) + hw * my]);
+        out[kx] = scale * v;
+    }
+}
+
 ComplexVector full_plane(const Complex* half, std::size_t w, std::size_t h, float scale, int threads) {
-    const std::size_t hw = w / 2 + 1;
     ComplexVector out(w * h);
-    parallel_for(h, threads, [&](std::size_t ky) {
-        const std::size_t my = (h - ky) % h;
-        for (std::size_t kx = 0; kx < w; ++kx) {
-            Complex v;
-            if (kx == 0 || 2 * kx == w)
-                v = 0.5f * (half[kx + hw * ky] + std::conj(half[kx + hw * my]));
-            else if (kx < hw)
-                v = half[kx + hw * ky];
-            else
-                v = std::conj(half[(w - kx) + hw * my]);
-            out[kx + w * ky] = scale * v;
-        }
-    });
+    parallel_for(h, threads, [&](std::size_t ky) { full_row(half, w, h, ky, scale, out.data() + w * ky); });
     return out;
 }
 
@@ -144,7 +145,10 @@ FourierWaveletBands fourier_wavelet_decompose(const SliceSpectrum& slice, Wavele
     const std::vector<cd> hy = filter_dft(f.analysis_low, f.analysis_origin, H), gy = filter_dft(f.analysis_high, f.analysis_origin, H);
 
     FourierWaveletBands bands{W, H, levels, std::vector<ComplexVector>(3 * levels), {}};
-    ComplexVector c = full_plane(slice.half.data(), W, H, float(W) * float(H), threads);  // unnormalised DFT
+    // Level 0 reads the slice's half plane through full rows made per output row (the unnormalised DFT
+    // of the image, W H times the slice): no W x H copy. Later levels read the previous approximation.
+    const float dft_scale = float(W) * float(H);
+    ComplexVector c;
     for (std::size_t j = 0; j < levels; ++j) {
         const std::size_t nx = W >> j, ny = H >> j, ox = nx / 2, oy = ny / 2, s = pow2(j);
         // Level-j filters: the level-0 DFTs subsampled by 2^j; the quadrant mean's 1/4 goes into y.
@@ -153,8 +157,16 @@ FourierWaveletBands fourier_wavelet_decompose(const SliceSpectrum& slice, Wavele
         for (std::size_t k = 0; k < ny; ++k) ly[k] = Complex(0.25 * hy[k * s % H]), by[k] = Complex(0.25 * gy[k * s % H]);
         ComplexVector a(ox * oy), d1(ox * oy), d2(ox * oy), d3(ox * oy);
         parallel_for(oy, threads, [&](std::size_t l) {
-            const Complex* r0 = c.data() + nx * l;
-            const Complex* r1 = c.data() + nx * (l + oy);
+            std::vector<Complex> rows;
+            const Complex *r0, *r1;
+            if (j == 0) {
+                rows.resize(2 * nx);
+                full_row(slice.half.data(), W, H, l, dft_scale, rows.data());
+                full_row(slice.half.data(), W, H, l + oy, dft_scale, rows.data() + nx);
+                r0 = rows.data(), r1 = rows.data() + nx;
+            } else {
+                r0 = c.data() + nx * l, r1 = c.data() + nx * (l + oy);
+            }
             for (std::size_t k = 0; k < ox; ++k) {
                 // x filtering of the two rows' quadrant pairs, then y filtering of the pair.
                 const Complex lo0 = lx[k] * r0[k] + lx[k + ox] * r0[k + ox], lo1 = lx[k] * r1[k] + lx[k + ox] * r1[k + ox];
