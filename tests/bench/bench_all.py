@@ -119,7 +119,7 @@ def from_fvr(d):
             t = sp.get("per_view_s") or {}
             if not t or acc is None:
                 continue
-            kind = "peer" if sp["method"].startswith("rtk") else "fovea"
+            kind = "peer" if sp["method"].startswith(("rtk", "numpy")) else "fovea"
             one_time = (sp.get("one_time_s") or {}).get("median") if isinstance(sp.get("one_time_s"), dict) else None
             out.append(measurement("fvr", f"R3 {size}^3", sp["method"], kind,
                                    {k: t.get(k) for k in ("median", "min", "max", "n")},

@@ -17,7 +17,8 @@ tables and statements of docs/benchmarks_fvr.md are generated from that JSON.
 
     build/bench-venv/bin/python tests/bench/fvr_bench.py [--bin DIR] [--smoke]
 
-Internal use: fvr_bench.py --rtk-worker SPEC.json   runs RTK in a fresh process (timing, images).
+Internal use: fvr_bench.py --rtk-worker SPEC.json   runs RTK in a fresh process (timing, images);
+              fvr_bench.py --numpy-worker SPEC.json the numpy/scipy FVR peer likewise.
 """
 
 import argparse
@@ -26,6 +27,7 @@ import json
 import math
 import os
 import platform
+import resource
 import shutil
 import statistics
 import subprocess
@@ -88,6 +90,7 @@ def main_methods(extra=False):
 
 
 RTK_METHOD = {"id": "rtk-joseph", "label": "RTK Joseph", "kind": "rtk"}
+NUMPY_METHOD = {"id": "numpy-fvr", "label": "numpy FVR (scipy, linear, pad 0.2)", "kind": "numpy"}
 
 # ---------------------------------------------------------------------------------------------------
 # Small helpers
@@ -279,6 +282,77 @@ def rtk_worker(spec_path):
         json.dump(result, f)
 
 
+NUMPY_PAD = 0.2
+
+
+def numpy_fvr_worker(spec_path):
+    """A straightforward Fourier volume renderer in numpy/scipy, the way a scipy user writes one: the full
+    complex 3-D FFT of the zero-padded, centred volume once, then per view the central slice by trilinear interpolation
+    (scipy.ndimage.map_coordinates, order 1, periodic) on a 2x oversampled detector frequency grid, the phases
+    of the volume's and the detector's origins, and a 2-D inverse FFT cropped to the detector. FFTs on
+    THREADS workers (scipy.fft); the interpolation is single-threaded (scipy has no option for it)."""
+    import nrrd
+    import numpy as np
+    import scipy.fft
+    import scipy.ndimage
+
+    with open(spec_path) as f:
+        spec = json.load(f)
+    vol, h = nrrd.read(spec["volume"])  # [x, y, z]
+    spacing = np.linalg.norm(np.asarray(h["space directions"], float), axis=1)
+    if not np.allclose(np.asarray(h["space directions"], float), np.diag(spacing)):
+        raise RuntimeError("numpy FVR: only axis-aligned volumes")
+    origin = np.asarray(h["space origin"], float)
+    t0 = time.perf_counter()
+    n = np.array(vol.shape)
+    padded_n = [int(2 * np.ceil((1.0 + spec["pad"]) * k / 2.0)) for k in n]
+    padded = np.zeros(padded_n, np.float32)
+    padded[:n[0], :n[1], :n[2]] = vol
+    # The volume's centre at index 0 (circularly), as every FVR does: the spectrum is then smooth enough to
+    # interpolate (from a corner its phase turns by 2 pi centre / P per bin).
+    shift = n // 2
+    padded = np.roll(padded, tuple(-shift), axis=(0, 1, 2))
+    origin = origin + shift * spacing  # the physical position of index 0
+    spectrum = scipy.fft.fftn(padded, workers=spec["threads"]).astype(np.complex64)
+    one_time = time.perf_counter() - t0
+    result = {"one_time_s": one_time, "padded": padded_n, "views": []}
+    P = np.array(padded_n, float)
+
+    def project(view):
+        ax, ay = np.asarray(view["ax"], float), np.asarray(view["ay"], float)  # pixel steps (mm)
+        p = np.linalg.norm(ax)
+        ux, uy = ax / p, ay / p
+        w, hgt = view["width"], view["height"]
+        W, H = 2 * w, 2 * hgt
+        m1 = np.fft.fftfreq(W) * W / (W * p)  # cycles per mm, FFT order
+        m2 = np.fft.fftfreq(H) * H / (H * p)
+        e1, e2 = np.meshgrid(m1, m2, indexing="ij")  # [W, H]
+        xi = e1[..., None] * ux + e2[..., None] * uy  # physical frequency, [W, H, 3]
+        idx = xi * spacing * P  # fractional DFT index
+        inside = np.all(np.abs(xi * spacing) <= 0.5, axis=-1)
+        coords = np.mod(idx, P).reshape(-1, 3).T
+        g = scipy.ndimage.map_coordinates(spectrum, coords, order=1, mode="grid-wrap").reshape(W, H)
+        phase = np.exp(2j * np.pi * (xi @ (np.asarray(view["origin"], float) - origin)))
+        s3 = float(np.prod(spacing))
+        plane = np.where(inside, g * phase * s3, 0.0)
+        image = scipy.fft.ifft2(plane, workers=spec["threads"]).real * (W * H) / (W * p * H * p)
+        return image[:w, :hgt].astype(np.float32)  # [col, row]
+
+    for view in spec["views"]:
+        if spec["warmup"]:
+            project(view)
+        times, image = [], None
+        for _ in range(spec["runs"]):
+            t = time.perf_counter()
+            image = project(view)
+            times.append(time.perf_counter() - t)
+        np.save(view["save"], image)
+        result["views"].append({"id": view["id"], "seconds": times, "saved": view["save"]})
+    result["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    with open(spec["result"], "w") as f:
+        json.dump(result, f)
+
+
 # ---------------------------------------------------------------------------------------------------
 # The benchmark
 
@@ -427,6 +501,35 @@ class Bench:
         except Exception:  # noqa: BLE001
             return False, ("not installed: `build/bench-venv/bin/python -m pip install itk-rtk` adds it "
                            "(26 MB wheel plus itk)")
+
+    def numpy_run(self, volume, exact, views, width, n):
+        spec_path = os.path.join(self.work, "numpy_spec.json")
+        result_path = os.path.join(self.work, "numpy_result.json")
+        spec_views = []
+        for v in views:
+            h = exact[v][1]
+            d = [list(map(float, row)) for row in h["space directions"]]
+            spec_views.append({"id": v, "origin": list(map(float, h["space origin"])), "ax": d[0], "ay": d[1],
+                               "width": int(h["sizes"][0]), "height": int(h["sizes"][1]),
+                               "save": os.path.join(self.work, f"numpy{n}_{v}.npy")})
+        spec = {"volume": volume, "threads": THREADS, "pad": NUMPY_PAD, "views": spec_views, "result": result_path,
+                "runs": 1 if self.smoke else (self.runs or QUICK_RUNS), "warmup": not self.smoke}
+        with open(spec_path, "w") as f:
+            json.dump(spec, f)
+        if os.path.exists(result_path):
+            os.remove(result_path)
+        before = cpu_snapshot()
+        proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--numpy-worker", spec_path],
+                              capture_output=True, text=True)
+        share = foreign_share(before, cpu_snapshot())
+        if proc.returncode != 0 or not os.path.exists(result_path):
+            msg = f"numpy FVR worker failed (exit {proc.returncode}): {proc.stderr.strip()[-1500:]}"
+            self.failures.append(msg)
+            raise RuntimeError(msg)
+        with open(result_path) as f:
+            result = json.load(f)
+        result["foreign_cpu_share"] = share
+        return result
 
     def rtk_run(self, volume, tasks):
         spec_path = os.path.join(self.work, "rtk_spec.json")
@@ -642,6 +745,31 @@ def run_all(bench):
                             "note": "time of JosephForwardProjectionImageFilter.Update() in a warm process "
                                     "(volume read and itk import excluded)"})
 
+        # numpy FVR (the scipy user's FVR): same volume file, same detectors (from the exact images' headers).
+        log(f"{n}^3: numpy FVR")
+        try:
+            nr = bench.numpy_run(vol, exact, views, w, n)
+        except RuntimeError as e:
+            log(str(e))
+            nr = None
+        if nr:
+            for t in nr["views"]:
+                img = np.asarray(np.load(t["saved"]), dtype=np.float64)
+                images[("numpy-fvr", t["id"], False)] = img
+                size_res["accuracy"].append({"method": "numpy-fvr", "view": t["id"], **image_measures(img, exact[t["id"]][0]),
+                                             "vs_raysum": rel_rms(img, images[("raysum", t["id"], False)]), "in_main": True})
+                if not bench.args.keep:
+                    os.remove(t["saved"])
+            per_view = [s for t in nr["views"] if t["id"] in ERROR_VIEWS for s in t["seconds"]]
+            size_res["speed"].append({
+                "method": "numpy-fvr", "views_per_run": 1, "warmup": not smoke, "runs": len(per_view),
+                "per_view_s": stats(per_view), "views_stage_s": stats(per_view),
+                "one_time_s": stats([nr["one_time_s"]]), "end_to_end_s": None, "wall_s": None,
+                "peak_rss_mib": nr["peak_rss_mib"], "foreign_cpu_share": nr.get("foreign_cpu_share"),
+                "load_average": load_average(), "quiet_wait": None,
+                "note": f"scipy.fft ({THREADS} workers) and scipy.ndimage.map_coordinates (1 thread) in a warm process; "
+                        f"padded {nr['padded']}"})
+
         # Speed: turntables from the oblique view about UP.
         log(f"{n}^3: timing")
         for m in methods:
@@ -739,7 +867,7 @@ def speed_of(size_res, method):
 
 def derive(results):
     smoke = results["smoke"]
-    methods = main_methods(extra=True) + ([RTK_METHOD] if results["rtk"]["available"] else [])
+    methods = main_methods(extra=True) + ([RTK_METHOD] if results["rtk"]["available"] else []) + [NUMPY_METHOD]
     labels = {m["id"]: m["label"] for m in methods}
     results["labels"] = labels
     for key, sr in results["sizes"].items():
@@ -870,8 +998,8 @@ def chart_pareto(results, path):
             if row["per_view_s"] is None:
                 continue
             t = row["per_view_s"]["median"]
-            kind = "raysum" if row["method"] == "raysum" else ("rtk" if row["method"] == "rtk-joseph" else "fvr")
-            color = {"raysum": "black", "rtk": "tab:red", "fvr": "tab:blue"}[kind]
+            kind = {"raysum": "raysum", "rtk-joseph": "rtk", "numpy-fvr": "numpy"}.get(row["method"], "fvr")
+            color = {"raysum": "black", "rtk": "tab:red", "numpy": "tab:green", "fvr": "tab:blue"}[kind]
             if "premult" in row["method"]:
                 color = "tab:cyan"
             eo, ex = row["error"]["oblique"], row["error"]["x"]
@@ -1466,7 +1594,11 @@ def main():
     parser.add_argument("--no-rtk", action="store_true", help="leave out RTK even when itk-rtk is installed")
     parser.add_argument("--from-json", metavar="JSON", help="only redraw the charts and rewrite the markdown")
     parser.add_argument("--rtk-worker", help=argparse.SUPPRESS)
+    parser.add_argument("--numpy-worker", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.numpy_worker:
+        numpy_fvr_worker(args.numpy_worker)
+        return
     if args.rtk_worker:
         rtk_worker(args.rtk_worker)
         return 0
