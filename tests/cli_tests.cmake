@@ -269,3 +269,18 @@ fovea_expect_failure(metaimage-bad-ndims 1 "ndims.mha: unreadable header: MetaIm
 file(WRITE ${BAD}/ndims-mismatch.mha "ObjectType = Image\nNDims = 1\nDimSize = 3 3 3\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n")
 fovea_expect_failure(metaimage-ndims-dimsize-mismatch 1 "ndims-mismatch.mha: unreadable header: MetaImage DimSize has 3 sizes for NDims = 1$"
   INPUT ${BAD}/ndims-mismatch.mha COMMAND volume-info ${BAD}/ndims-mismatch.mha)
+# MetaIO also takes ':' as the key/value separator and copies CenterOfRotation's NDims values into a
+# 10-element member: "NDims: 60" escaped the '='-only check and overwrote the heap (found by fuzzing).
+# fovea's strict MetaImage header parser (tools/volume_io/metaimage_header.hpp) refuses such lines.
+string(REPEAT " 1234.5" 20 TWENTY_NUMBERS)
+file(WRITE ${BAD}/colon-ndims.mha "ObjectType = Image\nNDims: 60\nCenterOfRotation =${TWENTY_NUMBERS}\n${TWENTY_NUMBERS}\n${TWENTY_NUMBERS}\nDimSize = 2 2 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\nabcd")
+fovea_expect_failure(metaimage-colon-separator 1 "colon-ndims.mha: unreadable header: MetaImage header line 2 is not .Key = value.$"
+  INPUT ${BAD}/colon-ndims.mha COMMAND volume-info ${BAD}/colon-ndims.mha)
+file(WRITE ${BAD}/center-count.mha "ObjectType = Image\nNDims = 3\nCenterOfRotation = 0 0 0 0\nDimSize = 2 2 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\nabcd")
+fovea_expect_failure(metaimage-array-count 1 "center-count.mha: unreadable header: MetaImage CenterOfRotation must be 3 finite numbers .NDims = 3.$"
+  INPUT ${BAD}/center-count.mha COMMAND volume-info ${BAD}/center-count.mha)
+# A "Parameters:" line right under a CompositeTransform (before any component): ITK passes it to the empty
+# composite, whose SetParameters dereferences nothing (SEGV, found by fuzzing); refused before ITK reads it.
+file(WRITE ${BAD}/composite-params.tfm "#Insight Transform File V1.0\n#Transform 0\nTransform: CompositeTransform_double_3_3\nParameters:\nFixedParameters:\n")
+fovea_expect_failure(transform-composite-own-parameters 1 "composite-params.tfm: not a readable ITK transform file: CompositeTransform has no parameters of its own \\(line 4\\)$"
+  INPUT ${BAD}/composite-params.tfm OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd --transform ${BAD}/composite-params.tfm -o ${OUT})

@@ -171,3 +171,90 @@ TEST_CASE("unsupported and broken files fail with InputError naming the file", "
         CHECK_THROWS_WITH(io::read_volume(c.path), Catch::StartsWith(c.path + ": ") && Catch::Contains(c.message));
     }
 }
+
+// fovea's strict MetaImage header parser (tools/volume_io/metaimage_header.hpp) stands between
+// files and ITK's MetaIO, which sizes its copies by whatever NDims it parsed. The first case is
+// the heap overwrite the fuzzer found: MetaIO takes ':' for '=', so "NDims: 60" escaped the old
+// '='-only check and CenterOfRotation then wrote 60 doubles into a 10-element member.
+TEST_CASE("MetaImage headers that MetaIO would misread are refused before it reads them", "[io][fuzz-regression]") {
+    const fs::path dir = scratch();
+    auto write = [&](const std::string& name, const std::string& text) {
+        std::ofstream(dir / name, std::ios::binary) << text;
+        return (dir / name).string();
+    };
+    std::string sixty_numbers;
+    for (int i = 0; i < 60; ++i) sixty_numbers += (i % 20 ? " " : "\n") + std::string("1234.5");
+    const std::string head = "ObjectType = Image\nNDims = 3\n", tail = "DimSize = 2 2 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\nabcd";
+    struct Case {
+        std::string path, message;
+    };
+    const Case cases[] = {
+        {write("colon-ndims.mha", "ObjectType = Image\nNDims: 60\nCenterOfRotation =" + sixty_numbers + "\n" + tail),
+         "unreadable header: MetaImage header line 2 is not \"Key = value\""},
+        // A line without '=' shifted MetaIO's view: it took the next line's value and read the data as header.
+        {write("no-separator.mha", head + "Comment\nElementDataFile = LOCAL\nName = " + std::string(450, 'x') + "\n" + tail),
+         "MetaImage header line 3 is not \"Key = value\""},
+        {write("colon-key.mha", "ObjectType = Image\nNDims: = 60\n" + tail), "line 2 has ':' in its key \"NDims:\""},
+        {write("indented-ndims.mha", "ObjectType = Image\n  NDims = 60\n" + tail), "MetaImage NDims must be 1, 2 or 3"},
+        {write("short-center.mha", head + "CenterOfRotation = 0 0\n" + tail), "CenterOfRotation must be 3 finite numbers (NDims = 3)"},
+        {write("long-center.mha", head + "CenterOfRotation = 0 0 0 0\n" + tail), "CenterOfRotation must be 3 finite numbers"},
+        {write("nan-matrix.mha", head + "TransformMatrix = 1 0 0 0 nan 0 0 0 1\n" + tail), "TransformMatrix must be 9 finite numbers"},
+        {write("huge-spacing.mha", head + "ElementSpacing = 1 1e999 1\n" + tail), "ElementSpacing must be 3 finite numbers"},
+        {write("spacing-first.mha", "ElementSpacing = 1 1 1\n" + head + tail), "ElementSpacing comes before NDims"},
+        {write("two-ndims.mha", head + "NDims = 3\n" + tail), "a second \"NDims\" line"},
+        {write("empty-value.mha", head + "fovea_note =\n" + tail), "fovea_note has no value"},
+        {write("separator-value.mha", head + "Comment = : x\n" + tail), "Comment value starts with ':'"},
+        {write("array-type.mha", head + "DimSize = 2 2 1\nElementType = MET_UCHAR_ARRAY\nElementDataFile = LOCAL\n"),
+         "ElementType \"MET_UCHAR_ARRAY\" is not a scalar type"},
+        {write("ascii.mha", head + "BinaryData = False\n" + tail), "ASCII sample data (BinaryData = False) are not supported"},
+        {write("maybe.mha", head + "CompressedData = Maybe\n" + tail), "CompressedData must be True or False"},
+        {write("mesh.mha", "ObjectType = Mesh\nNDims = 3\n" + tail), "ObjectType is \"Mesh\", not \"Image\""},
+        {write("orientation.mha", head + "AnatomicalOrientation = RAIX\n" + tail), "AnatomicalOrientation must be 3 letters"},
+        {write("control.mha", head + "Name = a\x01z\n" + tail), "line 3 holds a control character"},
+        {write("bare-cr.mha", head + "Name = a\rDimSize = 9 9 9\n" + tail), "line 3 holds a control character"},
+        {write("fraction.mha", head + "DimSize = 2 2.5 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n"),
+         "DimSize must be whole numbers below 2^31"},
+        {write("overflow.mha", head + "DimSize = 2147483647 2147483647 2147483647\nElementType = MET_DOUBLE\nElementDataFile = LOCAL\n"),
+         "DimSize overflows the sample data size"},
+        {write("channels.mha", head + "ElementNumberOfChannels = 0\n" + tail), "ElementNumberOfChannels must be an integer from 1 to 4096"},
+        {write("local-offset.mha", head + "HeaderSize = 4\n" + tail), "HeaderSize is only supported with a separate ElementDataFile"},
+        {write("no-type.mha", head + "DimSize = 2 2 1\nElementDataFile = LOCAL\n"), "MetaImage header has no ElementType line"},
+        {write("no-data-line.mha", head + "DimSize = 2 2 1\nElementType = MET_UCHAR\n"), "MetaImage header has no ElementDataFile line"},
+    };
+    for (const auto& c : cases) {
+        INFO(c.path);
+        CHECK_THROWS_AS(io::read_volume_info(c.path), InputError);
+        CHECK_THROWS_WITH(io::read_volume_info(c.path), Catch::StartsWith(c.path + ": unreadable header: MetaImage ") &&
+                                                          Catch::Contains(c.message));
+    }
+}
+
+// The parser must not refuse what MetaIO reads well: every known field in a valid form,
+// CRLF line ends, blank lines, metadata keys (with spaces), and ':' inside a value.
+TEST_CASE("a MetaImage header with every field MetaIO knows, CRLF and metadata reads back", "[io]") {
+    const fs::path path = scratch() / "every-field.mha";
+    {
+        std::ofstream out(path, std::ios::binary);
+        out << "ObjectType = Image\r\nObjectSubType = Scan\r\nComment = made at 12:30 = noon\r\nAcquisitionDate = 2026.12.14\r\n"
+               "NDims = 3\r\nName = every field\r\nID = 4\r\nParentID = -1\r\nColor = 1 0.5 0 1\r\n\r\n"
+               "BinaryData = True\r\nBinaryDataByteOrderMSB = False\r\nElementByteOrderMSB = False\r\nCompressedData = False\r\n"
+               "TransformMatrix = 0 1 0 -1 0 0 0 0 1\r\nOffset = 1.5 -2 +3e1\r\nCenterOfRotation = 0 0 0\r\n"
+               "AnatomicalOrientation = RAI\r\nDistanceUnits = mm\r\nElementSpacing = 0.5 .25 2.\r\nElementSize = 0.5 0.25 2\r\n"
+               "Modality = MET_MOD_CT\r\nSequenceID = 0 0 0\r\nElementMin = 0\r\nElementMax = 255\r\nElementNBits = 8\r\n"
+               "ElementToIntensityFunctionSlope = 1\r\nElementToIntensityFunctionOffset = 0\r\nElementNumberOfChannels = 1\r\n"
+               "space origin = (1,2,3)\r\nfovea_note = kept\r\nDimSize = 2 2 1\r\nHeaderSize = 0\r\nElementType = MET_UCHAR\r\n"
+               "ElementDataFile = LOCAL\r\n";
+        out.write("\x01\x02\x03\x04", 4);
+    }
+    const auto loaded = io::read_volume(path.string());
+    const Geometry& g = loaded.volume.geometry;
+    CHECK(g.size == Index3{2, 2, 1});
+    // Exact: short decimal fractions of powers of two.
+    CHECK(g.spacing[0] == 0.5);
+    CHECK(g.spacing[1] == 0.25);
+    CHECK(g.spacing[2] == 2.0);
+    CHECK(g.origin[0] == 1.5);
+    CHECK(g.origin[2] == 30.0);
+    CHECK(std::vector<float>(loaded.volume.samples.begin(), loaded.volume.samples.end()) == std::vector<float>{1, 2, 3, 4});
+    CHECK(loaded.volume.metadata.at("fovea_note") == "kept");
+}

@@ -3,7 +3,7 @@ find_package(ITK 5.2 REQUIRED COMPONENTS
 # Registers the IO factories; applies to this directory only.
 include(${ITK_USE_FILE})
 
-add_library(fovea_volume_io STATIC volume_io.cpp volume_outputs.cpp step_tool.cpp transform_io.cpp)
+add_library(fovea_volume_io STATIC volume_io.cpp volume_outputs.cpp step_tool.cpp transform_io.cpp metaimage_header.cpp)
 target_sources(fovea_volume_io PRIVATE vector_volume_io.cpp)
 # SYSTEM: ITK's headers would flood -Wall -Wextra.
 target_include_directories(fovea_volume_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})

@@ -120,10 +120,14 @@ std::string transform_text_problem(const std::string& path) {
         const bool fixed = line.rfind("FixedParameters:", 0) == 0, params = !fixed && line.rfind("Parameters:", 0) == 0;
         if (!fixed && !params) continue;
         if (type.empty()) return "parameters (line " + std::to_string(n + 1) + ") before any \"Transform:\" line";
+        // ITK hands such a line to the composite itself, and CompositeTransform::SetParameters on a
+        // composite with no components yet dereferences nothing (SEGV, found by fuzzing).
+        if (type == "CompositeTransform")
+            return "CompositeTransform has no parameters of its own (line " + std::to_string(n + 1) + ")";
         std::size_t count = 0;
         if (!numbers(line.substr(fixed ? 16 : 11), count)) return "line " + std::to_string(n + 1) + ": parameters that are not numbers";
         const auto& allowed = fixed ? counts.at(type).second : counts.at(type).first;
-        if (type != "CompositeTransform" && std::find(allowed.begin(), allowed.end(), count) == allowed.end())
+        if (std::find(allowed.begin(), allowed.end(), count) == allowed.end())
             return type + " with " + std::to_string(count) + (fixed ? " fixed" : "") + " parameters (line " + std::to_string(n + 1) + ")";
     }
     return {};

@@ -22,6 +22,7 @@
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/volume_io/itk_geometry.hpp"
+#include "tools/volume_io/metaimage_header.hpp"
 
 namespace fovea::io {
 namespace {
@@ -105,47 +106,22 @@ std::string stdin_extension_guess() {
 }
 
 // MetaIO reads short data with only a note on stderr and returns garbage, so
-// MetaImage data are measured against the header before ITK sees them.
-std::string metaimage_data_problem(const std::string& path, itk::ImageIOBase& io) {
-    std::ifstream in(path, std::ios::binary);
-    std::string line;
-    bool compressed = false;
-    std::optional<std::uintmax_t> compressed_size;
-    std::string data_file;
-    while (std::getline(in, line)) {
-        const auto eq = line.find('=');
-        if (eq == std::string::npos) continue;
-        std::string key = line.substr(0, eq), value = line.substr(eq + 1);
-        auto trim = [](std::string& t) {
-            t.erase(0, t.find_first_not_of(" \t\r"));
-            t.erase(t.find_last_not_of(" \t\r") + 1);
-        };
-        trim(key);
-        trim(value);
-        if (key == "CompressedData") compressed = value == "True" || value == "true";
-        if (key == "CompressedDataSize") compressed_size = std::strtoull(value.c_str(), nullptr, 10);
-        if (key == "ElementDataFile") {
-            data_file = value;
-            for (unsigned char c : data_file)
-                if (c < 0x20 || c == 0x7f) return "ElementDataFile is not a file name (control characters)";
-            break;
-        }
-    }
+// MetaImage data are measured against the header before ITK reads them.
+std::string metaimage_data_problem(const std::string& path, const metaimage::Header& header) {
     std::uintmax_t available = 0;
-    if (data_file == "LOCAL") {
-        const auto offset = in.tellg();
-        if (offset < 0) return "no sample data after the header";
-        in.seekg(0, std::ios::end);
-        available = std::uintmax_t(in.tellg() - offset);
-    } else if (!data_file.empty() && data_file.find('%') == std::string::npos && data_file.rfind("LIST", 0) != 0) {
-        const auto data_path = std::filesystem::path(path).parent_path() / data_file;
+    std::uintmax_t expected = header.compressed ? header.compressed_size.value_or(0) : header.sample_bytes;
+    if (header.local()) {
+        std::error_code ec;
+        const std::uintmax_t size = std::filesystem::file_size(path, ec);
+        if (ec || size < header.data_offset) return "no sample data after the header";
+        available = size - header.data_offset;
+    } else {
+        const auto data_path = std::filesystem::path(path).parent_path() / header.data_file;
         std::error_code ec;
         available = std::filesystem::file_size(data_path, ec);
         if (ec) return "data file " + data_path.string() + " is missing or unreadable";
-    } else {
-        return {};  // file lists and patterns: left to ITK
+        if (header.header_size > 0) expected += std::uintmax_t(header.header_size);
     }
-    const std::uintmax_t expected = compressed ? compressed_size.value_or(0) : std::uintmax_t(io.GetImageSizeInBytes());
     if (available < expected)
         return "truncated sample data: " + std::to_string(available) + " of " + std::to_string(expected) + " bytes";
     return {};
@@ -183,59 +159,22 @@ std::string nrrd_header_problem(const std::string& path) {
     return {};
 }
 
-// MetaImage header checks made before MetaIO sees the file: MetaIO parses
-// field values into fixed 255-byte buffers and aborts (fortified strcpy) on a
-// longer line, e.g. binary data read as header when ElementDataFile is
-// missing or misspelled (found by fuzzing).
-std::string metaimage_header_problem(const std::string& path) {
+// MetaImage headers go through fovea's strict parser (metaimage_header.hpp says
+// why) before MetaIO sees them; the parsed header also sizes the data check.
+std::optional<metaimage::Header> checked_metaimage_header(const std::string& shown_name, const std::string& path) {
     const std::string ext = files::extension_of(path);
+    if (ext != ".mha" && ext != ".mhd") return std::nullopt;  // ITK's MetaImageIO reads these names only
     std::ifstream in(path, std::ios::binary);
-    std::string line;
-    if (!std::getline(in, line) || line.rfind("NRRD", 0) == 0) return {};
-    if (ext != ".mha" && ext != ".mhd") return {};
-    std::size_t ndims = 0, dim_sizes = 0;
-    for (int n = 0; in || !line.empty(); ++n) {
-        if (line.size() > 250) return "MetaImage header line " + std::to_string(n + 1) + " is longer than 250 characters";
-        if (line.find('\0') != std::string::npos) return "MetaImage header line " + std::to_string(n + 1) + " holds a NUL byte";
-        const auto eq = line.find('=');
-        std::string key = eq == std::string::npos ? line : line.substr(0, eq);
-        key.erase(key.find_last_not_of(" \t\r") + 1);
-        if (key == "NDims" || key == "DimSize") {
-            // MetaIO trusts NDims for its loops: "NDims = = -1" made it spin (found by fuzzing).
-            std::istringstream values(eq == std::string::npos ? std::string() : line.substr(eq + 1));
-            std::vector<long long> v;
-            for (std::string w; values >> w;) {
-                char* end = nullptr;
-                const long long x = std::strtoll(w.c_str(), &end, 10);
-                // (a size of 0 passes here: the geometry check names its axis)
-                if (end != w.c_str() + w.size() || x < (key == "NDims" ? 1 : 0)) return "MetaImage " + key + " must be positive integers";
-                v.push_back(x);
-            }
-            if (key == "NDims" && (v.size() != 1 || v[0] > 3)) return "MetaImage NDims must be 1, 2 or 3";
-            if (key == "DimSize" && (v.empty() || v.size() > 3)) return "MetaImage DimSize must hold 1 to 3 sizes";
-            (key == "NDims" ? ndims : dim_sizes) = key == "NDims" ? std::size_t(v[0]) : v.size();
-            // MetaImageIO::Read frees a pointer it never allocated when they disagree (found by fuzzing).
-            if (ndims && dim_sizes && ndims != dim_sizes)
-                return "MetaImage DimSize has " + std::to_string(dim_sizes) + " sizes for NDims = " + std::to_string(ndims);
-        }
-        if (key == "ElementDataFile") {
-            // One data file or LOCAL; MetaIO's file patterns (%d) and LISTs can make it loop over
-            // millions of names (a hang found by fuzzing), so fovea does not read them.
-            std::string value = eq == std::string::npos ? std::string() : line.substr(eq + 1);
-            value.erase(0, value.find_first_not_of(" \t"));
-            if (value.find('%') != std::string::npos || value.rfind("LIST", 0) == 0)
-                return "MetaImage ElementDataFile patterns and lists are not supported (one data file, or LOCAL)";
-            return {};
-        }
-        if (n > 1000 || !std::getline(in, line)) break;
+    try {
+        return metaimage::parse_header(in);
+    } catch (const metaimage::HeaderError& e) {
+        throw InputError(shown_name, std::string("unreadable header: ") + e.what());
     }
-    return "MetaImage header has no ElementDataFile line";
 }
 
 OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (const std::string problem = nrrd_header_problem(path); !problem.empty()) throw InputError(shown_name, "unreadable header: " + problem);
-    if (const std::string problem = metaimage_header_problem(path); !problem.empty())
-        throw InputError(shown_name, "unreadable header: " + problem);
+    const std::optional<metaimage::Header> metaimage_header = checked_metaimage_header(shown_name, path);
     LibraryChatter chatter;
     itk::ImageIOBase::Pointer io =
         itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::CommonEnums::IOFileMode::ReadMode);
@@ -283,8 +222,11 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (const std::string problem = geometry_problem(g); !problem.empty())
         throw InputError(shown_name, "bad geometry: " + problem);
     info.metadata = string_entries(io->GetMetaDataDictionary());
-    if (info.format == "MetaImage")
-        if (const std::string problem = metaimage_data_problem(path, *io); !problem.empty()) throw InputError(shown_name, problem);
+    if (info.format == "MetaImage") {
+        if (!metaimage_header) throw InputError(shown_name, "MetaImage header was not checked (not a .mha or .mhd name)");
+        if (const std::string problem = metaimage_data_problem(path, *metaimage_header); !problem.empty())
+            throw InputError(shown_name, problem);
+    }
     return opened;
 }
 
