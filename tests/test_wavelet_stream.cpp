@@ -2,6 +2,7 @@
 // without reading past it; corruption is a clear InputError, never a crash.
 #include <catch2/catch.hpp>
 
+#include <cstdint>
 #include <random>
 
 #include "tools/common/errors.hpp"
@@ -86,6 +87,24 @@ TEST_CASE("corrupt streams are clear errors", "[stream]") {
     std::string wrong_levels = encoded;
     wrong_levels.replace(wrong_levels.find("\"levels\":2"), 10, "\"levels\":9");
     CHECK_THROWS_AS(decode(wrong_levels), InputError);
+    // Counts that are JSON numbers but not counts (found by fuzzing: converting 6.5e127 to size_t is
+    // undefined behaviour inside nlohmann's get<std::size_t>()): refused by name.
+    auto with_header_text = [&](const std::string& from, const std::string& to) {
+        std::uint32_t length = 0;
+        for (int i = 0; i < 4; ++i) length |= std::uint32_t(std::uint8_t(encoded[8 + i])) << (8 * i);
+        std::string header = encoded.substr(12, length);
+        const auto pos = header.find(from);
+        REQUIRE(pos != std::string::npos);
+        header.replace(pos, from.size(), to);
+        std::string out = encoded.substr(0, 8);
+        for (int i = 0; i < 4; ++i) out.push_back(char((header.size() >> (8 * i)) & 0xff));
+        return out + header + encoded.substr(12 + length);
+    };
+    CHECK_THROWS_WITH(decode(with_header_text("\"levels\":2", "\"levels\":6.5e127")),
+                      "s.fws: corrupt stream header: \"levels\" is not a count up to 64");
+    CHECK_THROWS_WITH(decode(with_header_text("\"width\":32", "\"width\":-32")),
+                      "s.fws: corrupt stream header: \"width\" is not a count up to 1048576");
+    CHECK_THROWS_AS(decode(with_header_text("\"levels\":2", "\"levels\":2.5")), InputError);
     // Random damage anywhere in the header: an InputError or a valid decode, nothing else.
     std::mt19937 rng(11);
     for (int trial = 0; trial < 300; ++trial) {

@@ -1,8 +1,11 @@
 #include "tools/wavelet_stream.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 #include <nlohmann/json.hpp>
 
 #include "tools/common/errors.hpp"
@@ -11,6 +14,24 @@ namespace fovea::io {
 namespace {
 
 using nlohmann::json;
+
+// A header count: a non-negative whole JSON number no larger than `most`. nlohmann's get<std::size_t>()
+// converts any number (a huge or negative float is undefined behaviour there; found by fuzzing).
+std::size_t count_field(const json& j, const char* key, std::size_t most) {
+    const json& v = j.at(key);
+    if (!v.is_number_unsigned() || v.get<std::uint64_t>() > most)
+        throw std::invalid_argument(std::string("\"") + key + "\" is not a count up to " + std::to_string(most));
+    return std::size_t(v.get<std::uint64_t>());
+}
+
+// A header integer in [least, most] (band types).
+int small_int_field(const json& j, const char* key, int least, int most) {
+    const json& v = j.at(key);
+    if (!v.is_number_integer() || v.get<std::int64_t>() < least || v.get<std::int64_t>() > most)
+        throw std::invalid_argument(std::string("\"") + key + "\" is not an integer in " + std::to_string(least) + ".." +
+                                    std::to_string(most));
+    return int(v.get<std::int64_t>());
+}
 constexpr char magic[8] = {'F', 'O', 'V', 'E', 'A', 'W', 'S', '1'};
 
 json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
@@ -90,16 +111,16 @@ DecodedPrefix decode_stream_prefix(const unsigned char* data, std::size_t size, 
     try {
         const json h = json::parse(reinterpret_cast<const char*>(data) + 12, reinterpret_cast<const char*>(data) + 12 + length);
         s.wavelet = parse_wavelet(h.at("wavelet").get<std::string>());
-        s.levels = h.at("levels").get<std::size_t>();
-        s.width = h.at("width").get<std::size_t>();
-        s.height = h.at("height").get<std::size_t>();
-        const json& d = h.at("detector");
-        s.detector = make_detector(vec_from(d.at("direction")), std::nullopt, d.at("width").get<std::size_t>(),
-                                   d.at("height").get<std::size_t>(), d.at("pixel_mm").get<double>(), vec_from(d.at("centre")));
-        s.detector.axis_x = vec_from(d.at("axis_x"));
-        s.detector.axis_y = vec_from(d.at("axis_y"));
         // Sides beyond 2^20 pixels are absurd for a preview and would overflow the band sizes.
         constexpr std::size_t largest_side = std::size_t(1) << 20;
+        s.levels = count_field(h, "levels", 64);
+        s.width = count_field(h, "width", largest_side);
+        s.height = count_field(h, "height", largest_side);
+        const json& d = h.at("detector");
+        s.detector = make_detector(vec_from(d.at("direction")), std::nullopt, count_field(d, "width", largest_side),
+                                   count_field(d, "height", largest_side), d.at("pixel_mm").get<double>(), vec_from(d.at("centre")));
+        s.detector.axis_x = vec_from(d.at("axis_x"));
+        s.detector.axis_y = vec_from(d.at("axis_y"));
         if (s.width > largest_side || s.height > largest_side) throw InputError(name, "absurd image size in the stream header");
         if (s.levels < 1 || s.levels > max_levels(s.width, s.height, s.wavelet) || s.detector.width > s.width ||
             s.detector.height > s.height)
@@ -108,10 +129,10 @@ DecodedPrefix decode_stream_prefix(const unsigned char* data, std::size_t size, 
         if (!bands.is_array() || bands.size() != 1 + 3 * s.levels) throw InputError(name, "stream header lists the wrong number of bands");
         for (std::size_t i = 0; i < bands.size(); ++i) {
             StreamBand b;
-            b.level = bands[i].at("level").get<std::size_t>();
-            b.type = bands[i].at("type").get<int>();
-            b.width = bands[i].at("width").get<std::size_t>();
-            b.height = bands[i].at("height").get<std::size_t>();
+            b.level = count_field(bands[i], "level", 64);
+            b.type = small_int_field(bands[i], "type", 0, 3);
+            b.width = count_field(bands[i], "width", largest_side);
+            b.height = count_field(bands[i], "height", largest_side);
             b.scale = bands[i].at("scale").get<double>();
             // Order: C^M, then D^M.1..3, D^(M-1).1..3, ...
             const std::size_t level = i == 0 ? s.levels : s.levels - (i - 1) / 3;
