@@ -183,7 +183,10 @@ TEST_CASE("MetaImage headers that MetaIO would misread are refused before it rea
         return (dir / name).string();
     };
     std::string sixty_numbers;
-    for (int i = 0; i < 60; ++i) sixty_numbers += (i % 20 ? " " : "\n") + std::string("1234.5");
+    for (int i = 0; i < 60; ++i) {  // appended: "x" + std::string(...) trips GCC 12's false -Wrestrict at -O3
+        sixty_numbers += i % 20 ? ' ' : '\n';
+        sixty_numbers += "1234.5";
+    }
     const std::string head = "ObjectType = Image\nNDims = 3\n", tail = "DimSize = 2 2 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\nabcd";
     struct Case {
         std::string path, message;
