@@ -30,13 +30,14 @@ import datetime
 import json
 import math
 import os
-import platform
 import re
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+import benchlib
 
 SCHEMA = "fovea-stability/1"
 THREADS = 1
@@ -1445,25 +1446,6 @@ def write_markdown(results, path, out_dir):
 # ---------------------------------------------------------------------------------------------------
 
 
-def machine_info():
-    info = {"platform": platform.platform(), "python": platform.python_version(), "logical_cpus": os.cpu_count()}
-    try:
-        with open("/proc/cpuinfo") as f:
-            text = f.read()
-        models = [l.split(":", 1)[1].strip() for l in text.splitlines() if l.startswith("model name")]
-        info["cpu_model"] = models[0] if models else None
-        flags = next((l.split(":", 1)[1].split() for l in text.splitlines() if l.startswith("flags")), [])
-        info["simd"] = [f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags]
-    except OSError:
-        pass
-    try:
-        with open("/proc/meminfo") as f:
-            info["memory_gib"] = round(int(f.readline().split()[1]) / 1024 / 1024, 1)
-    except OSError:
-        pass
-    return info
-
-
 TOOLS = ("resample-iso", "fvr-project", "rotate-scaled", "phantom")
 
 
@@ -1561,7 +1543,7 @@ def main():
     wanted = [k for k, _ in MODES] if not args.modes else [s.strip() for s in args.modes.split(",")]
     t0 = time.perf_counter()
     results = {"schema": SCHEMA, "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-               "smoke": bool(args.smoke), "machine": machine_info(), "versions": versions(run),
+               "smoke": bool(args.smoke), "machine": benchlib.machine_info(), "versions": versions(run),
                "settings": {"threads": THREADS, "seed": SEED, "config": cfg,
                             "criteria": {"wrap_ratio": WRAP_RATIO, "wrap_absolute": WRAP_ABSOLUTE,
                                          "fvr_default_ratio": FVR_DEFAULT_RATIO, "fvr_pad_ratio": FVR_PAD_RATIO,
