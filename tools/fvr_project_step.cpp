@@ -125,8 +125,7 @@ Volume FvrProjectStep::run(ToolContext& ctx, Volume volume, const std::string& i
         auto stage = ctx.stage("views");
         FourierProjectionInfo info;
         for (const auto& det : detectors) {
-            // The 2-D inverse FFT is one large transform per view: FFTW's threads share it.
-            images.push_back(project_fourier(spectrum, det, opt.projection.oversample, ctx.plans(ctx.threads()), ctx.threads(), &info));
+            images.push_back(project_fourier(spectrum, det, opt.projection.oversample, ctx.plans(1), ctx.threads(), &info));
             if (!opt.keep_outside) zero_outside_volume(images.back(), det, volume.geometry);
         }
         ctx.report_extra()["slice_fft_size"] = {info.fft_width, info.fft_height};

@@ -161,7 +161,7 @@ Volume WaveletPreviewStep::run(ToolContext& ctx, Volume volume, const std::strin
             auto stage = ctx.stage("level " + std::to_string(j - 1));
             if (j == levels) recon.add_approximation(bands.approximation);
             recon.add_details(j, &bands.details[(j - 1) * 3]);
-            image = labelled(slice_image(recon.spectrum(), det, ctx.plans(ctx.threads())), opt, j - 1);  // one large FFT: threaded
+            image = labelled(slice_image(recon.spectrum(), det, plans), opt, j - 1);
         }
         write_level(ctx, image, output, j - 1, opt);
         if (!opt.stream.empty())
