@@ -120,6 +120,18 @@ def children_peak_rss_mib():
     return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
 
 
+def grid_points(geometry, k):
+    """Physical points (N x 3) of slice k of a grid given as fovea's report geometry (size, spacing, origin,
+    direction), x fastest."""
+    import numpy as np
+
+    nx, ny, _ = geometry["size"]
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    idx = np.stack([i.ravel(), j.ravel(), np.full(i.size, k)], axis=1).astype(np.float64)
+    d = np.array(geometry["direction"]) * np.array(geometry["spacing"])[None, :]
+    return idx @ d.T + np.array(geometry["origin"])
+
+
 def cpu_snapshot():
     """(busy CPU-seconds of the whole machine, CPU-seconds of this process and its finished children, wall)."""
     try:

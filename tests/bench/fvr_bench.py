@@ -26,13 +26,13 @@ import datetime
 import json
 import math
 import os
-import platform
 import resource
 import shutil
-import statistics
 import subprocess
 import sys
 import time
+
+import benchlib
 
 SCHEMA = "fovea-fvr-bench/1"
 THREADS = 2
@@ -96,11 +96,7 @@ NUMPY_METHOD = {"id": "numpy-fvr", "label": "numpy FVR (scipy, linear, pad 0.2)"
 # Small helpers
 
 
-def stats(values):
-    if not values:
-        return None
-    return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values),
-            "values": values}
+stats, cpu_snapshot, load_average, machine_info = benchlib.stats, benchlib.cpu_snapshot, benchlib.load_average, benchlib.machine_info
 
 
 def normalized(v):
@@ -140,25 +136,10 @@ def detector_width(n):
     return 2 * int(math.ceil(n * math.sqrt(3.0) / 2.0)) + 1
 
 
-def cpu_snapshot():
-    """(busy CPU-seconds of the whole machine, CPU-seconds of this process and its finished children, wall)."""
-    try:
-        with open("/proc/stat") as f:
-            fields = [int(v) for v in f.readline().split()[1:]]
-        busy = (sum(fields[:8]) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        busy = None
-    t = os.times()
-    return busy, t.user + t.system + t.children_user + t.children_system, time.perf_counter()
-
-
 def foreign_share(before, after):
     """Share of the machine's CPU time used by other processes between two snapshots."""
-    if before[0] is None or after[0] is None:
-        return None
-    wall = after[2] - before[2]
-    foreign = max(0.0, (after[0] - before[0]) - (after[1] - before[1]))
-    return foreign / (wall * (os.cpu_count() or 1)) if wall > 0 else None
+    f = benchlib.foreign_cpu(before, after)
+    return f and f["foreign_share"]
 
 
 def wait_until_quiet(limit_s, window_s=2.0, share=0.15):
@@ -179,13 +160,6 @@ def wait_until_quiet(limit_s, window_s=2.0, share=0.15):
         if waited >= limit_s:
             log(f"the machine is still busy ({100 * f:.0f} % of the CPUs used by other processes); going on")
             return {"quiet": False, "waited_s": waited, "foreign_share": f}
-
-
-def load_average():
-    try:
-        return [float(v) for v in open("/proc/loadavg").read().split()[:3]]
-    except OSError:
-        return None
 
 
 def log(msg):
@@ -1495,29 +1469,6 @@ def write_markdown(results, path, out_dir):
 
 
 # ---------------------------------------------------------------------------------------------------
-
-
-def machine_info():
-    info = {"platform": platform.platform(), "python": platform.python_version(), "logical_cpus": os.cpu_count()}
-    try:
-        with open("/proc/cpuinfo") as f:
-            text = f.read()
-        models = [l.split(":", 1)[1].strip() for l in text.splitlines() if l.startswith("model name")]
-        info["cpu_model"] = models[0] if models else None
-        for key in ("cpu cores", "cpu MHz", "cache size"):
-            vals = [l.split(":", 1)[1].strip() for l in text.splitlines() if l.startswith(key)]
-            if vals:
-                info[key.replace(" ", "_")] = vals[0]
-        flags = next((l.split(":", 1)[1].split() for l in text.splitlines() if l.startswith("flags")), [])
-        info["simd"] = [f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags]
-    except OSError:
-        pass
-    try:
-        with open("/proc/meminfo") as f:
-            info["memory_gib"] = round(int(f.readline().split()[1]) / 1024 / 1024, 1)
-    except OSError:
-        pass
-    return info
 
 
 def versions(bench):

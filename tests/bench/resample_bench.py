@@ -18,12 +18,12 @@ import datetime
 import json
 import math
 import os
-import platform
-import shutil
 import statistics
 import subprocess
 import sys
 import time
+
+import benchlib
 
 THREADS = 2
 SLOW_SECONDS = 30.0  # a warm-up slower than this is followed by a single timed run (said in the results)
@@ -424,63 +424,13 @@ def peer_worker(spec_path):
 # Runners
 
 
+stats, cpu_snapshot, foreign_cpu = benchlib.stats, benchlib.cpu_snapshot, benchlib.foreign_cpu
+wait_until_quiet, load_average, machine_info = benchlib.wait_until_quiet, benchlib.load_average, benchlib.machine_info
+
+
 def shown(command):
     """A command line as the docs show it: tools and scratch files by their base names."""
     return " ".join(os.path.basename(c) if os.path.isabs(c) else c for c in command)
-
-
-def stats(values):
-    if not values:
-        return None
-    return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values),
-            "values": values}
-
-
-def cpu_snapshot():
-    """(busy CPU-seconds of the whole machine, CPU-seconds of this process and its finished children, wall)."""
-    try:
-        with open("/proc/stat") as f:
-            fields = [int(v) for v in f.readline().split()[1:]]
-        busy = (sum(fields[:8]) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")  # all but idle and iowait
-    except (OSError, ValueError, IndexError):
-        busy = None
-    t = os.times()
-    return busy, t.user + t.system + t.children_user + t.children_system, time.perf_counter()
-
-
-def foreign_cpu(before, after):
-    if before[0] is None or after[0] is None:
-        return None
-    wall = after[2] - before[2]
-    foreign = max(0.0, (after[0] - before[0]) - (after[1] - before[1]))
-    cpus = os.cpu_count() or 1
-    return {"wall_s": wall, "foreign_cpu_s": foreign, "cpus": cpus,
-            "foreign_share": min(1.0, foreign / (wall * cpus))}
-
-
-def wait_until_quiet(limit_s, window_s=5.0, share=0.15):
-    """Wait (at most limit_s) for a window in which other processes use under `share` of the CPUs."""
-    if limit_s <= 0:
-        return None
-    t0 = time.perf_counter()
-    while True:
-        a = cpu_snapshot()
-        time.sleep(window_s)
-        f = foreign_cpu(a, cpu_snapshot())
-        waited = time.perf_counter() - t0
-        if f is None or f["foreign_share"] < share:
-            return {"quiet": True, "waited_s": waited, "foreign_share": f and f["foreign_share"]}
-        if waited >= limit_s:
-            print(f"bench:   the machine is still busy ({100 * f['foreign_share']:.0f}% of the CPUs used by other "
-                  f"processes); going on", file=sys.stderr)
-            return {"quiet": False, "waited_s": waited, "foreign_share": f["foreign_share"]}
-
-
-def load_average():
-    try:
-        return [float(v) for v in open("/proc/loadavg").read().split()[:3]]
-    except OSError:
-        return None
 
 
 class Bench:
@@ -979,33 +929,6 @@ def run_case(bench, case_id, case):
 
 # ---------------------------------------------------------------------------------------------------
 # Machine and versions
-
-
-def machine_info():
-    info = {"platform": platform.platform(), "python": platform.python_version(), "logical_cpus": os.cpu_count()}
-    try:
-        info["cpus_available"] = len(os.sched_getaffinity(0))
-    except AttributeError:
-        pass
-    try:
-        with open("/proc/cpuinfo") as f:
-            text = f.read()
-        models = [l.split(":", 1)[1].strip() for l in text.splitlines() if l.startswith("model name")]
-        info["cpu_model"] = models[0] if models else None
-        for key in ("cpu cores", "siblings", "cpu MHz", "cache size"):
-            vals = [l.split(":", 1)[1].strip() for l in text.splitlines() if l.startswith(key)]
-            if vals:
-                info[key.replace(" ", "_")] = vals[0]
-        flags = next((l.split(":", 1)[1].split() for l in text.splitlines() if l.startswith("flags")), [])
-        info["simd"] = [f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags]
-    except OSError:
-        pass
-    try:
-        with open("/proc/meminfo") as f:
-            info["memory_gib"] = round(int(f.readline().split()[1]) / 1024 / 1024, 1)
-    except OSError:
-        pass
-    return info
 
 
 def versions(bench):

@@ -64,13 +64,7 @@ def object_value(points):
 BOUND = sum(abs(t[1]) for t in TERMS)
 
 
-def grid_points(geometry, k):
-    """Physical points of slice k of a grid given as fovea's report geometry."""
-    nx, ny, _ = geometry["size"]
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-    idx = np.stack([i.ravel(), j.ravel(), np.full(i.size, k)], axis=1).astype(np.float64)
-    d = np.array(geometry["direction"]) * np.array(geometry["spacing"])[None, :]
-    return idx @ d.T + np.array(geometry["origin"])
+grid_points = benchlib.grid_points
 
 
 def make_input(path, size):

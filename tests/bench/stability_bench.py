@@ -118,13 +118,7 @@ def read_volume(path):
     return array, geometry, positions
 
 
-def grid_points(geometry, k):
-    """Physical points (N x 3) of slice k of a grid (geometry as in fovea's reports)."""
-    nx, ny, _ = geometry["size"]
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-    idx = np.stack([i.ravel(), j.ravel(), np.full(i.size, k)], axis=1).astype(np.float64)
-    d = np.array(geometry["direction"]) * np.array(geometry["spacing"])[None, :]
-    return idx @ d.T + np.array(geometry["origin"])
+grid_points = benchlib.grid_points
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -740,7 +734,7 @@ def mode_int16(run, cfg):
         for mid, margs in (("freq", ["--method", "freq"]), ("freq-window-none", ["--method", "freq", "--window", "none"]),
                            ("cubic", ["--method", "cubic"]), ("lanczos", ["--method", "lanczos"])):
             fo, io_ = run.path("int16_float.nrrd"), run.path("int16_int.nrrd")
-            rf = run.run("resample-iso", [path, "-o", fo, "--factor", "2,1,1"] + margs)
+            run.run("resample-iso", [path, "-o", fo, "--factor", "2,1,1"] + margs)
             ri = run.run("resample-iso", [path, "-o", io_, "--factor", "2,1,1", "--type", "int16"] + margs)
             yf, _, _ = read_volume(fo)
             yi, _, _ = read_volume(io_)
@@ -1020,6 +1014,12 @@ def charts(results, out_dir):
     m = results["measurements"]
     made = []
 
+    def save(fig, name):
+        path = os.path.join(out_dir, name)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        made.append(path)
+
     # Ringing overshoot vs window, spatial kernels beside them.
     g = m["gibbs"]["rows"]
     factors = sorted({r["factor"] for r in g})
@@ -1042,10 +1042,7 @@ def charts(results, out_dir):
     axes[1].set_ylabel("10-90 % rise, input samples")
     axes[1].set_title("What the window costs: edge sharpness")
     fig.tight_layout()
-    p = os.path.join(out_dir, "stability_ringing.png")
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    save(fig, "stability_ringing.png")
 
     # chirp-z error vs length.
     c = m["chirpz"]["rows"]
@@ -1063,10 +1060,7 @@ def charts(results, out_dir):
     ax.set_title("resample-iso --method freq: chirp-z precision vs length")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    p = os.path.join(out_dir, "stability_chirpz.png")
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    save(fig, "stability_chirpz.png")
 
     # Wrap-around.
     w = m["wraparound"]["sizes"]
@@ -1087,10 +1081,7 @@ def charts(results, out_dir):
         ax.set_title(f"--boundary on non-periodic beams, n = {s['length']}, x{m['wraparound']['factor']:g}")
         ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    p = os.path.join(out_dir, "stability_wraparound.png")
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    save(fig, "stability_wraparound.png")
 
     # FVR error, dishing, aliasing vs pad.
     fs = m["fvr"]["sizes"]
@@ -1117,10 +1108,7 @@ def charts(results, out_dir):
     axes[1].set_title("dishing, frontal view")
     axes[2].set_title("aliasing, frontal view")
     fig.tight_layout()
-    p = os.path.join(out_dir, "stability_fvr.png")
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    save(fig, "stability_fvr.png")
 
     # Rotation vs angle.
     rr = m["rotation"]["planes"]["rows"]
@@ -1138,10 +1126,7 @@ def charts(results, out_dir):
         ax.legend(fontsize=8)
     axes[0].set_ylabel("RMS error / object bound (1e-12 drawn for 0)")
     fig.tight_layout()
-    p = os.path.join(out_dir, "stability_rotation.png")
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    save(fig, "stability_rotation.png")
 
     # Extreme ratios.
     er = m["extreme_ratio"]["rows"]
@@ -1154,10 +1139,7 @@ def charts(results, out_dir):
     ax.set_title("Extreme ratios on band-limited periodic beams")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    p = os.path.join(out_dir, "stability_extreme.png")
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    made.append(p)
+    save(fig, "stability_extreme.png")
     return [os.path.basename(p) for p in made]
 
 
