@@ -1,5 +1,6 @@
 #include "libfvr/fourier_wavelets.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <map>
@@ -287,9 +288,10 @@ std::vector<float> approximation_image(const ComplexVector& c_m, std::size_t wid
             for (std::size_t y = 0; y < bh; ++y) rows[x + out_width * y] += weight * double(c[j + bw * y]);
         }
     std::vector<float> image(out_width * out_height);
+    std::vector<double> sum(out_width);
     for (std::size_t y = 0; y < out_height; ++y) {
         float* out = image.data() + out_width * y;
-        std::vector<double> sum(out_width, 0.0);
+        std::fill(sum.begin(), sum.end(), 0.0);
         for (const auto& [position, weight] : groups[y % std::size_t(step)]) {
             const std::size_t j = std::size_t(wrap_index(std::ptrdiff_t(y) - position, std::ptrdiff_t(height)) / step);
             const double* in = rows.data() + out_width * j;

@@ -219,7 +219,8 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
 // 2 Re(exp(-i pi k / 2M) V_k) with V the DFT of x reordered (even samples
 // ascending, odd ones descending), and DCT-III(D) reordered back is the c2r of
 // (D_k - i D_(N'-k)) exp(i pi k / 2N'). The reorderings are folded into the
-// gather and the scatter; FFTW's own REDFT10/01 measured 2.5x slower here.
+// gather and the scatter. FFTW's own REDFT10/01 measured slower than this here
+// (R5's z axis, one thread: 0.15 s against 0.13 s for the whole pass, on a busy machine).
 void FrequencyAxisResampler::plan_dct(double shift, fft::PlanCache& plans) {
     const std::size_t m = map_.input_size, n = map_.output_size;
     dct_length_ = grid_length_ / 2;
