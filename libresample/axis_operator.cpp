@@ -12,7 +12,7 @@ Volume apply_along_axis(const Volume& in, int axis, const AxisOperator& op, int 
     if (op.input_length() != n[axis]) throw std::logic_error("apply_along_axis: operator length does not match the axis");
     Geometry g = in.geometry;
     g.size[axis] = op.output_length();
-    Volume out(g);
+    Volume out(g, Volume::Uninitialised{});
     out.metadata = in.metadata;
 
     // Beams of axis a: `inner` interleaved beams (the axes before a) in each of `outer` blocks.

@@ -52,7 +52,12 @@ SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid
         current = &stage;
         result.steps.push_back(step);
     }
-    result.volume = current == &input ? input : std::move(stage);
+    // Not `c ? input : std::move(stage)`: that is a const prvalue, so it was copy-assigned
+    // (the whole output copied into fresh pages: 40 ms of R5's 100 ms).
+    if (current == &input)
+        result.volume = input;
+    else
+        result.volume = std::move(stage);
     result.volume.geometry = grid.output;
     return result;
 }

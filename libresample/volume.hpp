@@ -60,6 +60,9 @@ struct Volume {
     Volume() = default;
     explicit Volume(const Geometry& g, float fill = 0.0f)
         : geometry(g), samples(g.voxel_count(), fill) {}
+    // Samples left unset, for outputs every sample of which is written next.
+    struct Uninitialised {};
+    Volume(const Geometry& g, Uninitialised) : geometry(g), samples(g.voxel_count()) {}
 
     const Index3& size() const { return geometry.size; }
     std::size_t linear_index(std::size_t i, std::size_t j, std::size_t k) const {

@@ -1,5 +1,9 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cstdint>
+
+#include "libresample/fft_plan_cache.hpp"
 #include "libresample/volume.hpp"
 
 using namespace fovea;
@@ -54,4 +58,20 @@ TEST_CASE("volume samples are aligned for SIMD FFT execution") {
     g.size = {3, 5, 7};
     Volume v(g);
     CHECK(reinterpret_cast<std::uintptr_t>(v.samples.data()) % simd_alignment == 0);
+}
+
+TEST_CASE("Volume(g) is zero-filled; Volume(g, Uninitialised) has the size and alignment, samples unset") {
+    // AlignedAllocator default-initialises on value-initialisation; the fill constructor must still zero.
+    Geometry g;
+    g.size = {64, 64, 16};
+    {
+        Volume scratch(g, 7.0f);  // leaves non-zero memory behind for the next allocation to reuse
+    }
+    const Volume v(g);
+    CHECK(std::all_of(v.samples.begin(), v.samples.end(), [](float s) { return s == 0.0f; }));
+    const Volume u(g, Volume::Uninitialised{});
+    CHECK(u.samples.size() == g.voxel_count());
+    CHECK(reinterpret_cast<std::uintptr_t>(u.samples.data()) % simd_alignment == 0);
+    const fft::ComplexVector c(1000);
+    CHECK(std::all_of(c.begin(), c.end(), [](fft::Complex z) { return z == fft::Complex(0.0f); }));
 }
