@@ -11,8 +11,12 @@
    Layout "strided" transforms the volume as stored (z is the slowest axis,
    stride nx*ny); "contiguous" holds every beam contiguously (as after a
    transpose, which is not timed): the lower of the two is the floor.
+   With "fresh" every run's inverse FFT writes into a newly allocated output
+   (freed after the run), as a tool returning a new volume must: its first
+   touch of every page is then part of the time (about 15 000 page faults for
+   R5's 63 MB output), where the default reuses one warm output array.
 
-   Usage: fft_floor NX NY N NOUT THREADS estimate|measure RUNS strided|contiguous [mirror]
+   Usage: fft_floor NX NY N NOUT THREADS estimate|measure RUNS strided|contiguous [mirror] [fresh]
    Prints one JSON object on stdout (seconds: median and min per part).
    Built and run by tests/bench/resample_bench.py; links fftw3f(_threads). */
 #include <fftw3.h>
@@ -46,14 +50,22 @@ static double minimum(const double* v, int n) {
 
 int main(int argc, char** argv) {
     if (argc < 9) {
-        fprintf(stderr, "usage: fft_floor NX NY N NOUT THREADS estimate|measure RUNS strided|contiguous [mirror]\n");
+        fprintf(stderr, "usage: fft_floor NX NY N NOUT THREADS estimate|measure RUNS strided|contiguous [mirror] [fresh]\n");
         return 2;
     }
     const long nx = atol(argv[1]), ny = atol(argv[2]), nz = atol(argv[3]), nout = atol(argv[4]);
     const int threads = atoi(argv[5]), runs = atoi(argv[7]);
     const int measure = strcmp(argv[6], "measure") == 0;
     const int contiguous = strcmp(argv[8], "contiguous") == 0;
-    const int mirror = argc > 9 && strcmp(argv[9], "mirror") == 0;
+    int mirror = 0, fresh = 0;
+    for (int a = 9; a < argc; ++a) {
+        if (strcmp(argv[a], "mirror") == 0) mirror = 1;
+        else if (strcmp(argv[a], "fresh") == 0) fresh = 1;
+        else {
+            fprintf(stderr, "fft_floor: unknown option %s\n", argv[a]);
+            return 2;
+        }
+    }
     if (nx < 1 || ny < 1 || nz < 2 || nout < 2 || threads < 1 || runs < 1) {
         fprintf(stderr, "fft_floor: bad arguments\n");
         return 2;
@@ -120,8 +132,17 @@ int main(int argc, char** argv) {
             memset(padded + copy_bins * beams, 0, sizeof(fftwf_complex) * (size_t)((bins_out - copy_bins) * beams));
         }
         const double c = now();
-        fftwf_execute(inverse);
+        float* target = output;
+        if (fresh && !(target = fftwf_alloc_real((size_t)(beams * nn)))) {
+            fprintf(stderr, "fft_floor: out of memory\n");
+            return 1;
+        }
+        fftwf_execute_dft_c2r(inverse, padded, target);
         const double d = now();
+        if (fresh) {
+            if (r == runs) memcpy(output, target, sizeof(float) * (size_t)(beams * nn)); /* for the checksum */
+            fftwf_free(target);
+        }
         if (r > 0) {
             t_forward[r - 1] = b - a;
             t_pad[r - 1] = c - b;
@@ -132,10 +153,10 @@ int main(int argc, char** argv) {
     double checksum = 0.0;
     for (long i = 0; i < beams * nn; i += 4099) checksum += output[i];
 
-    printf("{\"fftw_version\": \"%s\", \"nx\": %ld, \"ny\": %ld, \"n\": %ld, \"n_out\": %ld, \"mirror\": %s, \"layout\": \"%s\", "
+    printf("{\"fftw_version\": \"%s\", \"nx\": %ld, \"ny\": %ld, \"n\": %ld, \"n_out\": %ld, \"mirror\": %s, \"fresh_output\": %s, \"layout\": \"%s\", "
            "\"transform_length_in\": %ld, \"transform_length_out\": %ld, \"threads\": %d, \"rigor\": \"%s\", "
            "\"runs\": %d, \"plan_seconds\": %.6g, ",
-           fftwf_version, nx, ny, nz, nout, mirror ? "true" : "false", contiguous ? "contiguous" : "strided", n, nn, threads, measure ? "measure" : "estimate",
+           fftwf_version, nx, ny, nz, nout, mirror ? "true" : "false", fresh ? "true" : "false", contiguous ? "contiguous" : "strided", n, nn, threads, measure ? "measure" : "estimate",
            runs, plan_seconds);
     printf("\"forward_min\": %.6g, \"pad_min\": %.6g, \"inverse_min\": %.6g, \"total_min\": %.6g, ",
            minimum(t_forward, runs), minimum(t_pad, runs), minimum(t_inverse, runs), minimum(t_total, runs));

@@ -610,22 +610,25 @@ class Bench:
         if exe is None:
             floors["notes"].append("FFTW floor not built: " + err)
         else:
-            for layout in ("strided", "contiguous"):
-                for rigor in ("estimate", "measure"):
-                    for mirror in (False, True):
-                        cmd = [exe, str(nx), str(ny), str(nz), str(n_out), str(THREADS), rigor, str(self.runs),
-                               layout] + (["mirror"] if mirror else [])
-                        def once():
-                            proc = subprocess.run(cmd, capture_output=True, text=True)
-                            if proc.returncode != 0:
-                                return {"failed": {"stderr": " ".join(cmd) + ": " + proc.stderr.strip()}}
-                            return json.loads(proc.stdout)
+            # fresh: the inverse writes a newly allocated output each run, as a tool returning a new
+            # volume must (its page faults timed); only for the contiguous layout, the faster one.
+            variants = [(layout, rigor, mirror, False) for layout in ("strided", "contiguous")
+                        for rigor in ("estimate", "measure") for mirror in (False, True)]
+            variants += [("contiguous", rigor, mirror, True) for rigor in ("estimate", "measure") for mirror in (False, True)]
+            for layout, rigor, mirror, fresh in variants:
+                cmd = [exe, str(nx), str(ny), str(nz), str(n_out), str(THREADS), rigor, str(self.runs),
+                       layout] + (["mirror"] if mirror else []) + (["fresh"] if fresh else [])
+                def once():
+                    proc = subprocess.run(cmd, capture_output=True, text=True)
+                    if proc.returncode != 0:
+                        return {"failed": {"stderr": " ".join(cmd) + ": " + proc.stderr.strip()}}
+                    return json.loads(proc.stdout)
 
-                        f = measured(self, once)
-                        if "failed" in f:
-                            floors["notes"].append(f["failed"]["stderr"])
-                            continue
-                        floors["fftw"].append(f)
+                f = measured(self, once)
+                if "failed" in f:
+                    floors["notes"].append(f["failed"]["stderr"])
+                    continue
+                floors["fftw"].append(f)
         for layout in ("strided", "contiguous"):
             for mirror in (False, True):
                 peer = {"id": f"scipy.fft-floor-{layout}{'-mirror' if mirror else ''}", "label": "scipy.fft floor",
@@ -830,8 +833,6 @@ def measured(bench, run):
 
 
 def run_case(bench, case_id, case):
-    import numpy as np
-
     print(f"bench: {case_id}: {case['title']}", file=sys.stderr)
     quiet = wait_until_quiet(bench.args.quiet_wait)
     snapshot = cpu_snapshot()
@@ -1090,11 +1091,15 @@ def chart_edges(case_id, case, path, smoke):
 
 def floor_summary(floors):
     best = {}
-    ok = [f for f in floors.get("fftw", [])]
+    # The floors proper reuse one warm output array; the fresh-output ones are reported beside them.
+    ok = [f for f in floors.get("fftw", []) if not f.get("fresh_output")]
+    fresh = [f for f in floors.get("fftw", []) if f.get("fresh_output")]
     if ok:
         best["fftw"] = min(ok, key=lambda f: f["total_median"])
         best["fftw_plain"] = min((f for f in ok if not f["mirror"]), key=lambda f: f["total_median"], default=None)
         best["fftw_mirror"] = min((f for f in ok if f["mirror"]), key=lambda f: f["total_median"], default=None)
+    if fresh:
+        best["fftw_fresh"] = min(fresh, key=lambda f: f["total_median"])
     sc = [f for f in floors.get("scipy", []) if f.get("time")]
     if sc:
         best["scipy"] = min(sc, key=lambda f: f["time"]["median"])
@@ -1290,13 +1295,14 @@ def headline_checks(results):
                     "fovea_s": f["time"]["median"], "sitk_linear_s": lin["time"]["median"],
                     "ratio": f["time"]["median"] / lin["time"]["median"]}
             if f and best.get("fftw"):
-                for name, fl in (("best FFTW floor", best["fftw"]), ("FFTW floor, mirror lengths", best.get("fftw_mirror"))):
+                for name, fl in (("best FFTW floor", best["fftw"]), ("FFTW floor, mirror lengths", best.get("fftw_mirror")),
+                                 ("best FFTW floor writing a fresh output volume", best.get("fftw_fresh"))):
                     if fl:
                         checks[f"R5 {key} within 2x of the {name}"] = {
                             "answer": f["time"]["median"] <= 2 * fl["total_median"], "fovea_s": f["time"]["median"],
                             "floor_s": fl["total_median"], "ratio": f["time"]["median"] / fl["total_median"],
-                            "floor": f"{fl['layout']}, {fl['rigor']}, lengths {fl['transform_length_in']} -> "
-                                     f"{fl['transform_length_out']}"}
+                            "floor": f"{fl['layout']}{', fresh output' if fl.get('fresh_output') else ''}, {fl['rigor']}, "
+                                     f"lengths {fl['transform_length_in']} -> {fl['transform_length_out']}"}
             if f and best.get("scipy"):
                 sc = best["scipy"]
                 checks[f"R5 {key} within 2x of the scipy.fft floor"] = {
@@ -1485,7 +1491,9 @@ def floors_markdown(case):
     L = ["Bare FFTs along z on the same array (float32, 2 threads, the forward transform, the copy into the "
          "zero-padded spectrum and the inverse; no window, no boundary handling, no normalisation). *strided*: the "
          "volume as stored (x fastest, so z has stride nx*ny); *contiguous*: every beam contiguous (as after a "
-         "transpose, which is not timed). *mirror*: lengths doubled, as a mirror-extended transform needs.", "",
+         "transpose, which is not timed). *mirror*: lengths doubled, as a mirror-extended transform needs. "
+         "*fresh output*: each run's inverse writes a newly allocated output (its first touch of every page timed, "
+         "as for a tool returning a new volume); the others reuse one warm output array.", "",
          "| floor | layout | lengths | planning | median s | min s | forward / pad / inverse s | other load |",
          "|---|---|---|---|---|---|---|---|"]
 
@@ -1493,7 +1501,7 @@ def floors_markdown(case):
         return f"{100 * f['other_cpu']['foreign_share']:.0f}%" if f.get("other_cpu") else "-"
 
     for f in floors.get("fftw", []):
-        L.append(f"| FFTW {f['fftw_version']} | {f['layout']} | {f['transform_length_in']} -> {f['transform_length_out']} | "
+        L.append(f"| FFTW {f['fftw_version']} | {f['layout']}{', fresh output' if f.get('fresh_output') else ''} | {f['transform_length_in']} -> {f['transform_length_out']} | "
                  f"{f['rigor']} ({fmt_t(f['plan_seconds'])} s) | {fmt_t(f['total_median'])} | {fmt_t(f['total_min'])} | "
                  f"{fmt_t(f['forward_median'])} / {fmt_t(f['pad_median'])} / {fmt_t(f['inverse_median'])} | {load(f)} |")
     for f in floors.get("scipy", []):
