@@ -189,6 +189,10 @@ json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& s
         const auto last = last_readers(spec);
         std::vector<std::optional<Volume>> slots(spec.steps.size() + 1);
         slots[0] = load_input(input, settings, result["steps"]);
+        // Steps of this input share one memo (an FVR step's spectrum for the next FVR step of the
+        // same volume). It is dropped unless the very next step can read it, so no other step runs
+        // (and needs memory) while it is held.
+        const auto memo = std::make_shared<StepMemo>();
         for (std::size_t i = 0; i < bound.size(); ++i) {
             const StepSpec& s = spec.steps[i];
             where = "steps[" + std::to_string(i) + "] (" + s.name + ")";
@@ -196,12 +200,14 @@ json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& s
             Volume in = last[s.from_slot] == int(i) ? std::move(*slots[s.from_slot]) : *slots[s.from_slot];
             if (last[s.from_slot] == int(i)) slots[s.from_slot].reset();
             ToolContext ctx(bound[i].step->info(), settings.threads, settings.quiet, settings.plan);
+            ctx.share_memo(memo);
             ctx.provenance() = {{"fovea_version", version},
                                 {"fovea_pipeline", spec.name},
                                 {"fovea_pipeline_spec_hash", spec.hash},
                                 {"fovea_pipeline_steps", chain_of(spec, input, i + 1)}};
             const std::string input_name = s.from_slot == 0 ? input.label : input.label + " > " + spec.steps[s.from_slot - 1].name;
             Volume out = bound[i].step->run(ctx, std::move(in), input_name, bound[i].save_path);
+            if (i + 1 == bound.size() || !bound[i + 1].step->reads_memo()) memo->clear();
             if (last[i + 1] >= 0) slots[i + 1] = std::move(out);
             json report = ctx.report_json();
             report["step"] = s.name;

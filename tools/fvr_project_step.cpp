@@ -121,7 +121,8 @@ Volume FvrProjectStep::run(ToolContext& ctx, Volume volume, const std::string& i
         for (const auto& det : detectors) images.push_back(project_raysum(volume, det, step, ctx.threads()));
         ctx.report_extra()["raysum_step_mm"] = step;
     } else {
-        const VolumeSpectrum spectrum = volume_spectrum(ctx, volume, opt.projection);
+        const std::shared_ptr<const VolumeSpectrum> shared_spectrum = volume_spectrum(ctx, volume, opt.projection);
+        const VolumeSpectrum& spectrum = *shared_spectrum;
         auto stage = ctx.stage("views");
         FourierProjectionInfo info;
         for (const auto& det : detectors) {

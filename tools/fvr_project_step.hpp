@@ -26,6 +26,7 @@ class FvrProjectStep final : public Step {
 public:
     FvrProjectStep();
     const ToolInfo& info() const override;
+    bool reads_memo() const override { return true; }  // the FVR spectrum of the same volume
     void check(const std::string& output, const std::vector<std::string>& keep) const override;
     Estimate estimate(const Geometry& input) const override;
     std::vector<std::string> planned_outputs(const std::string& output) const override;

@@ -2,6 +2,7 @@
 // The view, detector and spectrum options that fvr-project and
 // wavelet-preview share: declared once (same names, same help, same JSON
 // keys), with the steps both tools take from them.
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,7 +43,9 @@ Detector view_detector(const Geometry& g, const ViewRequest& view, const Vec3& d
 // Applies --offset and warns when the volume's border is far from 0.
 void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& options, const std::string& file);
 
-// The padded half spectrum: from --spectrum-cache when it holds this volume's, else computed (and stored there).
-VolumeSpectrum volume_spectrum(ToolContext& ctx, const Volume& v, const ProjectionOptions& options);
+// The padded half spectrum: an earlier pipeline step's when it was made from the same samples, geometry
+// and spectrum options (ctx.memo()); else from --spectrum-cache when it holds this volume's; else
+// computed (and stored there). Left in ctx.memo() for the steps after this one.
+std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Volume& v, const ProjectionOptions& options);
 
 }  // namespace fovea

@@ -110,7 +110,8 @@ Volume WaveletPreviewStep::run(ToolContext& ctx, Volume volume, const std::strin
     apply_nan_policy(ctx, volume, input_name, opt.nan);
     prepare_volume(ctx, volume, opt.projection, input_name);
     const Detector det = view_detector(volume.geometry, view, view.direction, view.up, opt.projection);
-    const VolumeSpectrum spectrum = volume_spectrum(ctx, volume, opt.projection);
+    const std::shared_ptr<const VolumeSpectrum> shared_spectrum = volume_spectrum(ctx, volume, opt.projection);
+    const VolumeSpectrum& spectrum = *shared_spectrum;
 
     // The image grid must halve M times; the level count is checked against the filter length.
     const std::size_t requested = opt.levels ? std::size_t(*opt.levels) : 0;

@@ -32,6 +32,7 @@ class WaveletPreviewStep final : public Step {
 public:
     WaveletPreviewStep();
     const ToolInfo& info() const override;
+    bool reads_memo() const override { return true; }  // the FVR spectrum of the same volume
     const WaveletPreviewOptions& options() const { return opt_; }
     void check(const std::string& output, const std::vector<std::string>& keep) const override;
     Estimate estimate(const Geometry& input) const override;

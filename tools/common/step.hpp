@@ -22,6 +22,9 @@ public:
 
     // Tools that make their volume instead of reading one (phantom).
     virtual bool generates_volume() const { return false; }
+    // Steps that may reuse a product an earlier step left in the memo (the
+    // runner keeps the memo only while a later step can use it).
+    virtual bool reads_memo() const { return false; }
     // Checks the parameters and the output path before any work (UsageError,
     // InputError); `keep` are paths the outputs must not overwrite.
     virtual void check(const std::string& output, const std::vector<std::string>& keep) const = 0;

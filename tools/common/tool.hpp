@@ -3,6 +3,7 @@
 // ParamTable plus the common options, runs the tool, maps failures to exit
 // codes (1 bad input / failed run, 2 usage), prints one-line errors and
 // writes the --report JSON.
+#include <any>
 #include <chrono>
 #include <functional>
 #include <map>
@@ -20,6 +21,18 @@ class PlanCache;
 }
 
 namespace fovea {
+
+// A product one pipeline step computes that a later step of the same input can
+// reuse (the FVR spectrum of a volume). One entry: storing a new product drops
+// the old one, so at most one stays alive between steps.
+struct StepMemo {
+    std::string key;  // what the product was computed from; empty = nothing held
+    std::any value;
+    void clear() {
+        key.clear();
+        value.reset();
+    }
+};
 
 struct ToolInfo {
     std::string name;         // executable name
@@ -76,6 +89,11 @@ public:
     // --plan; FFTW wisdom is read from and written back to the cache file.
     fft::PlanCache& plans(int fftw_threads = 1);
 
+    // The memo this run shares with the other steps of its pipeline input (a
+    // standalone tool run has its own).
+    StepMemo& memo() { return *memo_; }
+    void share_memo(std::shared_ptr<StepMemo> memo) { memo_ = std::move(memo); }
+
     nlohmann::json report_json() const;
 
 private:
@@ -90,6 +108,7 @@ private:
     nlohmann::json outputs_ = nlohmann::json::array();
     nlohmann::json extra_ = nlohmann::json::object();
     std::map<int, std::unique_ptr<fft::PlanCache>> plans_;
+    std::shared_ptr<StepMemo> memo_ = std::make_shared<StepMemo>();
     Metadata provenance_;
     bool wisdom_read_ = false;
     std::string wisdom_loaded_;
