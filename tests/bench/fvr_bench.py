@@ -68,6 +68,11 @@ MAX_TOTAL_WAIT_S = 900.0  # waiting for a quiet machine stops after this much in
 WAITED_S = 0.0
 
 
+def spectrum_seconds(run):
+    """The per-volume work of a Fourier run: the 3-D spectrum and the fingerprint that keys its reuse."""
+    return run["stages"].get("spectrum", 0.0) + run["stages"].get("spectrum lookup", 0.0)
+
+
 def fourier_id(interp, pad, premultiply):
     return f"fvr-{interp}-pad{pad:g}" + ("-premult" if premultiply else "")
 
@@ -454,8 +459,8 @@ class Bench:
             "method": method["id"], "views_per_run": views, "warmup": warm is not None, "runs": len(runs),
             "per_view_s": stats([r["stages"][stage] / views for r in runs]),
             "views_stage_s": stats([r["stages"][stage] for r in runs]),
-            "one_time_s": stats([r["stages"].get("spectrum", 0.0) for r in runs]) if stage == "views" else None,
-            "end_to_end_s": stats([r["stages"].get("spectrum", 0.0) + r["stages"][stage] for r in runs]),
+            "one_time_s": stats([spectrum_seconds(r) for r in runs]) if stage == "views" else None,
+            "end_to_end_s": stats([spectrum_seconds(r) + r["stages"][stage] for r in runs]),
             "wall_s": stats([r["wall"] for r in runs]),
             "peak_rss_mib": max(r["peak_rss_mib"] for r in runs),
             "padded_size": runs[0]["report"].get("results", {}).get("padded_size"),
