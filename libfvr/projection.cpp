@@ -119,7 +119,7 @@ Volume slice_image(SliceSpectrum slice, const Detector& det, fft::PlanCache& pla
     const std::size_t wf = slice.width, hf = slice.height;
     AlignedVector<float> image(wf * hf);
     plans.c2r_2d(wf, hf).execute(slice.half.data(), image.data());
-    Volume out(det.geometry());
+    Volume out(det.geometry(), Volume::Uninitialised{});  // every row is copied below
     for (std::size_t j = 0; j < det.height; ++j)
         std::copy_n(image.data() + j * wf, det.width, out.samples.data() + j * det.width);
     return out;

@@ -29,7 +29,7 @@ Volume permuted_copy(const Volume& in, const AxisPermutation& p, int threads) {
     const Index3 n = in.size();
     Geometry g = in.geometry;
     g.size = p.permuted_size(n);
-    Volume out(g);
+    Volume out(g, Volume::Uninitialised{});  // every sample is written below
     const Index3 m = g.size;
     // Input index v_i = flipped ? n_i - 1 - w_t : w_t with t = target_axis[i].
     parallel_for(m[2], threads, [&](std::size_t k) {
