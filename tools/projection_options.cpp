@@ -2,9 +2,7 @@
 
 #include <any>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <cstring>
 
 #include "tools/common/errors.hpp"
 #include "tools/common/stability_zones.hpp"
@@ -101,42 +99,6 @@ void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& opt, c
 
 namespace {
 
-// A 64-bit fingerprint of the samples and the geometry for the memo key: four independent
-// multiply-xorshift lanes over 8-byte words (about 1 ms for 8 MB, where the byte-wise FNV
-// checksum of the spectrum cache file takes 9 ms).
-std::uint64_t volume_fingerprint(const Volume& v) {
-    auto mix = [](std::uint64_t h, std::uint64_t x) {
-        h = (h ^ x) * 0x9E3779B97F4A7C15ull;
-        return h ^ (h >> 29);
-    };
-    const unsigned char* bytes = reinterpret_cast<const unsigned char*>(v.samples.data());
-    const std::size_t size = v.samples.size() * sizeof(float);
-    std::uint64_t lane[4] = {1, 2, 3, 4};
-    std::size_t at = 0;
-    for (; at + 32 <= size; at += 32)
-        for (int l = 0; l < 4; ++l) {
-            std::uint64_t word;
-            std::memcpy(&word, bytes + at + 8 * std::size_t(l), 8);
-            lane[l] = mix(lane[l], word);
-        }
-    std::uint64_t h = mix(mix(mix(lane[0], lane[1]), lane[2]), lane[3]);
-    for (; at < size; ++at) h = mix(h, bytes[at]);
-    const Geometry& g = v.geometry;
-    for (int a = 0; a < 3; ++a) {
-        std::uint64_t word;
-        h = mix(h, g.size[a]);
-        std::memcpy(&word, &g.spacing[a], 8);
-        h = mix(h, word);
-        std::memcpy(&word, &g.origin[a], 8);
-        h = mix(h, word);
-        for (int r = 0; r < 3; ++r) {
-            std::memcpy(&word, &g.direction[r][a], 8);
-            h = mix(h, word);
-        }
-    }
-    return h;
-}
-
 VolumeSpectrum spectrum_from_cache_or_computed(ToolContext& ctx, const Volume& volume, const ProjectionOptions& opt,
                                                const SpectrumOptions& so) {
     if (!opt.spectrum_cache.empty()) {
@@ -181,7 +143,7 @@ std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Vo
     {
         auto stage = ctx.stage("spectrum lookup");
         char text[160];
-        std::snprintf(text, sizeof text, "fvr-spectrum %016llx pad %.17g %s%s", (unsigned long long)volume_fingerprint(volume),
+        std::snprintf(text, sizeof text, "fvr-spectrum %016llx pad %.17g %s%s", (unsigned long long)io::volume_fingerprint(volume),
                       so.pad, spectrum_interp_name(so.interp), so.premultiply ? " premultiplied" : "");
         key = text;
         if (!opt.spectrum_cache.empty() && opt.spectrum_encoding == "int16") key += " int16-cache " + opt.spectrum_cache;

@@ -1,11 +1,11 @@
 #pragma once
 // fvr-project's --spectrum-cache file: the padded half spectrum of a volume,
 // stored so later previews of the same volume skip the 3-D FFT. The header
-// records the volume's checksum and the spectrum parameters; a cache made
+// records the volume's fingerprint and the spectrum parameters; a cache made
 // from other data or parameters is refused, never silently used.
 //
 // Layout: "FOVEA-SPECTRUM 1\n", one line of JSON (geometry, parameters,
-// checksum, encoding, scale, bins), then the bins: float pairs, or int16
+// fingerprint (or, in older files, checksum), encoding, scale, bins), then the bins: float pairs, or int16
 // pairs scaled by `scale` (one linear scale per volume, as [W&R] store it).
 #include <cstdint>
 #include <optional>
@@ -17,7 +17,11 @@ namespace fovea::io {
 
 enum class SpectrumEncoding { float32, int16 };
 
-// FNV-1a over the samples and the geometry: identifies the data a cache came from.
+// Identify the data a spectrum came from (samples and geometry). The fingerprint (four
+// multiply-xorshift lanes over 8-byte words, about 1 ms per 8 MB) keys new caches and the
+// pipeline's spectrum reuse; the byte-wise FNV-1a checksum (9 ms per 8 MB) is what caches
+// written before it carry, still accepted.
+std::uint64_t volume_fingerprint(const Volume& v);
 std::uint64_t volume_checksum(const Volume& v);
 
 // Throws InputError("FILE: problem") for unreadable or corrupt files and for
