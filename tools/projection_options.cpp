@@ -137,27 +137,33 @@ std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Vo
     so.pad = opt.pad;
     so.interp = parse_spectrum_interp(opt.interp);
     so.premultiply = opt.premultiply;
-    // The memo key: what the spectrum is a function of. An int16 --spectrum-cache changes the bins
-    // (quantised), so its path and encoding belong to the key too.
-    std::string key;
-    {
-        auto stage = ctx.stage("spectrum lookup");
-        char text[160];
-        std::snprintf(text, sizeof text, "fvr-spectrum %016llx pad %.17g %s%s", (unsigned long long)io::volume_fingerprint(volume),
-                      so.pad, spectrum_interp_name(so.interp), so.premultiply ? " premultiplied" : "");
-        key = text;
-        if (!opt.spectrum_cache.empty() && opt.spectrum_encoding == "int16") key += " int16-cache " + opt.spectrum_cache;
-    }
-    StepMemo& memo = ctx.memo();
     std::shared_ptr<const VolumeSpectrum> spectrum;
-    if (memo.key == key) {
-        spectrum = std::any_cast<std::shared_ptr<const VolumeSpectrum>>(memo.value);
-        ctx.report_extra()["spectrum_shared"] = "reused from an earlier step of this pipeline";
-    } else {
-        memo.clear();  // the old product is not needed while this one is computed
+    if (!ctx.memo_shared()) {
+        // A standalone run has no later step to share with: no fingerprint (8 ms at 256^3).
         spectrum = std::make_shared<const VolumeSpectrum>(spectrum_from_cache_or_computed(ctx, volume, opt, so));
-        memo.key = key;
-        memo.value = spectrum;
+    } else {
+        // The memo key: what the spectrum is a function of. An int16 --spectrum-cache changes the bins
+        // (quantised), so its path and encoding belong to the key too.
+        std::string key;
+        {
+            auto stage = ctx.stage("spectrum lookup");
+            char text[160];
+            std::snprintf(text, sizeof text, "fvr-spectrum %016llx pad %.17g %s%s",
+                          (unsigned long long)io::volume_fingerprint(volume), so.pad, spectrum_interp_name(so.interp),
+                          so.premultiply ? " premultiplied" : "");
+            key = text;
+            if (!opt.spectrum_cache.empty() && opt.spectrum_encoding == "int16") key += " int16-cache " + opt.spectrum_cache;
+        }
+        StepMemo& memo = ctx.memo();
+        if (memo.key == key) {
+            spectrum = std::any_cast<std::shared_ptr<const VolumeSpectrum>>(memo.value);
+            ctx.report_extra()["spectrum_shared"] = "reused from an earlier step of this pipeline";
+        } else {
+            memo.clear();  // the old product is not needed while this one is computed
+            spectrum = std::make_shared<const VolumeSpectrum>(spectrum_from_cache_or_computed(ctx, volume, opt, so));
+            memo.key = key;
+            memo.value = spectrum;
+        }
     }
     ctx.report_extra()["padded_size"] = spectrum->padded;
     return spectrum;

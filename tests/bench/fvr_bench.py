@@ -70,7 +70,7 @@ WAITED_S = 0.0
 
 def spectrum_seconds(run):
     """The per-volume work of a Fourier run: the 3-D spectrum and the fingerprint that keys its reuse."""
-    return run["stages"].get("spectrum", 0.0) + run["stages"].get("spectrum lookup", 0.0)
+    return run["stages"].get("spectrum", 0.0) + run["stages"].get("spectrum lookup", 0.0)  # lookup: pipelines only
 
 
 def fourier_id(interp, pad, premultiply):
