@@ -138,7 +138,8 @@ std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Vo
     so.interp = parse_spectrum_interp(opt.interp);
     so.premultiply = opt.premultiply;
     std::shared_ptr<const VolumeSpectrum> spectrum;
-    if (!ctx.memo_shared()) {
+    StepMemo* memo = ctx.shared_memo();
+    if (!memo) {
         // A standalone run has no later step to share with: no fingerprint (8 ms at 256^3).
         spectrum = std::make_shared<const VolumeSpectrum>(spectrum_from_cache_or_computed(ctx, volume, opt, so));
     } else {
@@ -154,15 +155,14 @@ std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Vo
             key = text;
             if (!opt.spectrum_cache.empty() && opt.spectrum_encoding == "int16") key += " int16-cache " + opt.spectrum_cache;
         }
-        StepMemo& memo = ctx.memo();
-        if (memo.key == key) {
-            spectrum = std::any_cast<std::shared_ptr<const VolumeSpectrum>>(memo.value);
+        if (memo->key == key) {
+            spectrum = std::any_cast<std::shared_ptr<const VolumeSpectrum>>(memo->value);
             ctx.report_extra()["spectrum_shared"] = "reused from an earlier step of this pipeline";
         } else {
-            memo.clear();  // the old product is not needed while this one is computed
+            memo->clear();  // the old product is not needed while this one is computed
             spectrum = std::make_shared<const VolumeSpectrum>(spectrum_from_cache_or_computed(ctx, volume, opt, so));
-            memo.key = key;
-            memo.value = spectrum;
+            memo->key = key;
+            memo->value = spectrum;
         }
     }
     ctx.report_extra()["padded_size"] = spectrum->padded;

@@ -44,8 +44,8 @@ Detector view_detector(const Geometry& g, const ViewRequest& view, const Vec3& d
 void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& options, const std::string& file);
 
 // The padded half spectrum: an earlier pipeline step's when it was made from the same samples, geometry
-// and spectrum options (ctx.memo()); else from --spectrum-cache when it holds this volume's; else
-// computed (and stored there). Left in ctx.memo() for the steps after this one.
+// and spectrum options (ctx.shared_memo(), pipelines only); else from --spectrum-cache when it holds this volume's; else
+// computed (and stored there). Left in the shared memo for the steps after this one.
 std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Volume& v, const ProjectionOptions& options);
 
 }  // namespace fovea

@@ -89,14 +89,10 @@ public:
     // --plan; FFTW wisdom is read from and written back to the cache file.
     fft::PlanCache& plans(int fftw_threads = 1);
 
-    // The memo this run shares with the other steps of its pipeline input; a
-    // standalone tool run has its own, which nothing reads after it.
-    StepMemo& memo() { return *memo_; }
-    bool memo_shared() const { return memo_shared_; }
-    void share_memo(std::shared_ptr<StepMemo> memo) {
-        memo_ = std::move(memo);
-        memo_shared_ = true;
-    }
+    // The memo this run shares with the other steps of its pipeline input, or
+    // null for a standalone tool run (nothing after it could read one).
+    StepMemo* shared_memo() { return memo_.get(); }
+    void share_memo(std::shared_ptr<StepMemo> memo) { memo_ = std::move(memo); }
 
     nlohmann::json report_json() const;
 
@@ -112,8 +108,7 @@ private:
     nlohmann::json outputs_ = nlohmann::json::array();
     nlohmann::json extra_ = nlohmann::json::object();
     std::map<int, std::unique_ptr<fft::PlanCache>> plans_;
-    std::shared_ptr<StepMemo> memo_ = std::make_shared<StepMemo>();
-    bool memo_shared_ = false;
+    std::shared_ptr<StepMemo> memo_;
     Metadata provenance_;
     bool wisdom_read_ = false;
     std::string wisdom_loaded_;
