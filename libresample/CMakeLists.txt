@@ -6,6 +6,7 @@ add_library(fovea_resample STATIC
   output_grid.cpp
   axis_operator.cpp
   frequency_axis.cpp
+  spectrum_matched.cpp
   spatial_axis.cpp
   separable_resample.cpp
   fft_plan_cache.cpp

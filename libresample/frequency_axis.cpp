@@ -96,6 +96,10 @@ const char* spectral_window_name(SpectralWindow w) {
     return "?";
 }
 
+std::size_t frequency_period(std::size_t input_size, Boundary boundary) {
+    return boundary == Boundary::periodic ? input_size : 2 * input_size;
+}
+
 SpectralWindow default_spectral_window(double magnification) {
     return magnification >= 2.0 ? SpectralWindow::welch : SpectralWindow::none;
 }
@@ -134,12 +138,13 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
     const std::size_t m = map.input_size, n = map.output_size;
     const double alpha = map.step, t0 = map.first;
     if (m == 0 || n == 0 || !(alpha > 0.0)) throw std::invalid_argument("frequency resampling: empty axis or step <= 0");
-    period_ = options.boundary == Boundary::periodic ? m : 2 * m;
+    period_ = frequency_period(m, options.boundary);
     const double p = double(period_);
 
     // Bins up to the input's Nyquist, and below the output's (anti-aliasing) when minifying.
     const double output_nyquist_bin = p / (2.0 * alpha);
-    kept_ = std::min(period_ / 2, std::size_t(std::floor(output_nyquist_bin + 1e-9)));
+    const std::size_t output_nyquist = std::size_t(std::floor(output_nyquist_bin + 1e-9));
+    kept_ = options.gain.empty() ? std::min(period_ / 2, output_nyquist) : std::min(options.gain.size() - 1, output_nyquist);
 
     const double l_exact = p / alpha;
     const double l_round = std::round(l_exact);
@@ -165,9 +170,14 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
     bin_factor_.resize(kept_ + 1);
     const double edge = double(kept_) + 1.0;
     for (std::size_t k = 0; k <= kept_; ++k) {
-        // The real interpolant splits an even period's Nyquist bin between +-P/2.
-        double weight = (period_ % 2 == 0 && k == period_ / 2) ? 0.5 : 1.0;
-        weight *= window_weight(options.window, double(k), edge) / p;
+        double weight;
+        if (!options.gain.empty()) {
+            weight = options.gain[k] / p;  // bins past P/2 are images, not the other half of the Nyquist bin
+        } else {
+            // The real interpolant splits an even period's Nyquist bin between +-P/2.
+            weight = (period_ % 2 == 0 && k == period_ / 2) ? 0.5 : 1.0;
+            weight *= window_weight(options.window, double(k), edge) / p;
+        }
         std::complex<double> f = std::polar(weight, 2.0 * pi * double(k) * t0 / p);
         if (use_chirpz) {
             f *= chirp(alpha / p, double(k));
@@ -176,6 +186,10 @@ FrequencyAxisResampler::FrequencyAxisResampler(const AxisMap& map, const Frequen
             f *= 2.0;  // c2r counts its Nyquist bin once; the interpolant has it at +-k
         }
         bin_factor_[k] = Complex(f);
+    }
+    if (kept_ > period_ / 2) {
+        image_bin_.resize(kept_ + 1);
+        for (std::size_t k = 0; k <= kept_; ++k) image_bin_[k] = k % period_;
     }
 
     forward_ = &plans.r2c(batched(period_, batch_, period_, period_ / 2 + 1));
@@ -230,12 +244,27 @@ void FrequencyAxisResampler::plan_dct(double shift, fft::PlanCache& plans) {
     // Interleaved batches of ~32 KiB per buffer (measured on R5's z axis: 32 beams of 240 run
     // 2x faster than 256, whose buffers spill out of L1 at every butterfly stage).
     batch_ = std::clamp<std::size_t>((std::size_t(1) << 13) / std::max({m, l, n}) / 8 * 8, 8, 64);
-    const std::size_t top = std::min({kept_, m - 1, l - 1});
+    const bool gain = !options_.gain.empty();
+    const std::size_t top = gain ? std::min(kept_, l - 1) : std::min({kept_, m - 1, l - 1});
     const double edge = double(kept_) + 1.0;
-    dct_bin_factor_.resize(top + 1);
-    for (std::size_t k = 0; k <= top; ++k)
-        dct_bin_factor_[k] = Complex(std::polar(2.0 * window_weight(options_.window, double(k), edge) / double(period_),
-                                                -pi * double(k) / (2.0 * double(m))));
+    dct_bin_factor_.resize(std::min(top, m - 1) + 1);
+    for (std::size_t k = 0; k < dct_bin_factor_.size(); ++k) {
+        const double w = gain ? 1.0 : window_weight(options_.window, double(k), edge);
+        dct_bin_factor_[k] = Complex(std::polar(2.0 * w / double(period_), -pi * double(k) / (2.0 * double(m))));
+    }
+    if (gain) {
+        // C_(k + 2M) = -C_k and C_(2M - k) = -C_k: bin k images bin r = k mod 2M (r < M),
+        // or 2M - r with the other sign (r > M); C_M = 0.
+        dct_row_gain_.resize(top + 1);
+        dct_image_bin_.assign(top + 1 > m ? top + 1 - m : 0, 0);
+        for (std::size_t k = 0; k <= top; ++k) {
+            const std::size_t r = k % (2 * m);
+            const double sign = (k / (2 * m)) % 2 == 0 ? 1.0 : -1.0;
+            double g = options_.gain[k] * (r < m ? sign : r == m ? 0.0 : -sign);
+            if (k >= m) dct_image_bin_[k - m] = r < m ? r : r == m ? 0 : 2 * m - r;
+            dct_row_gain_[k] = float(g);
+        }
+    }
     dct_twiddle_.resize(l / 2 + 1);
     for (std::size_t k = 0; k <= l / 2; ++k) dct_twiddle_[k] = Complex(std::polar(1.0, pi * double(k) / (2.0 * double(l))));
     dct_gather_.resize(m);
@@ -301,6 +330,13 @@ void FrequencyAxisResampler::extend(const BeamsIn& in, float* real) const {
 void FrequencyAxisResampler::evaluate(Workspace& ws, std::size_t count, const double* beam_offsets) const {
     const std::size_t spectrum_length = period_ / 2 + 1;
     const std::size_t evaluation_stride = uses_chirpz() ? chirp_length_ : grid_length_ / 2 + 1;
+    const std::size_t half = period_ / 2;
+    // Bin k's input value: the spectrum up to P/2, its periodic (conjugate) images past it.
+    auto input_bin = [&](const Complex* src, std::size_t k) {
+        if (k <= half) return src[k];
+        const std::size_t r = image_bin_[k];
+        return r <= half ? src[r] : std::conj(src[period_ - r]);
+    };
     for (std::size_t b = 0; b < count; ++b) {
         const Complex* src = ws.spectrum.data() + b * spectrum_length;
         Complex* dst = ws.evaluation.data() + b * evaluation_stride;
@@ -314,14 +350,17 @@ void FrequencyAxisResampler::evaluate(Workspace& ws, std::size_t count, const do
                 const float cr = float(pr), ci = float(pi_);
                 const float br = bin_factor_[k].real(), bi = bin_factor_[k].imag();
                 const float fr = br * cr - bi * ci, fi = br * ci + bi * cr;
-                const float sr = src[k].real(), si = src[k].imag();
+                const Complex x = input_bin(src, k);
+                const float sr = x.real(), si = x.imag();
                 dst[k] = Complex(sr * fr - si * fi, sr * fi + si * fr);
                 const double next = pr * rr - pi_ * ri;
                 pi_ = pr * ri + pi_ * rr;
                 pr = next;
             }
         } else {
-            for (std::size_t k = 0; k <= kept_; ++k) dst[k] = src[k] * bin_factor_[k];
+            const std::size_t direct = std::min(kept_, half);
+            for (std::size_t k = 0; k <= direct; ++k) dst[k] = src[k] * bin_factor_[k];
+            for (std::size_t k = direct + 1; k <= kept_; ++k) dst[k] = input_bin(src, k) * bin_factor_[k];
         }
         std::fill(dst + kept_ + 1, dst + evaluation_stride, Complex(0.0f));
     }
@@ -350,6 +389,7 @@ void FrequencyAxisResampler::apply_with_offsets(const BeamsIn& in, const BeamsOu
 
 void FrequencyAxisResampler::run_dct(const BeamsIn& in, const BeamsOut& out, Workspace& ws) const {
     const std::size_t m = map_.input_size, n = map_.output_size, l = dct_length_, top = dct_bin_factor_.size();
+    const std::size_t rows = dct_row_gain_.empty() ? top : dct_row_gain_.size();
     const std::size_t half_m = m / 2 + 1, half_l = l / 2 + 1, batch = batch_, count = in.count;
     float* real = ws.real.data();
     if (in.beam_stride == 1) {
@@ -372,6 +412,13 @@ void FrequencyAxisResampler::run_dct(const BeamsIn& in, const BeamsOut& out, Wor
         const float* row = v + 2 * (mirrored ? m - k : k) * batch;
         float* dk = d + k * batch;
         for (std::size_t b = 0; b < batch; ++b) dk[b] = fr * row[2 * b] - fi * row[2 * b + 1];
+    }
+    // Gains (and images past M): from the top down, so images read bins below M before those are scaled.
+    for (std::size_t k = dct_row_gain_.empty() ? 0 : rows; k-- > 0;) {
+        const float g = dct_row_gain_[k];
+        float* dk = d + k * batch;
+        const float* src = k < m ? dk : d + dct_image_bin_[k - m] * batch;
+        for (std::size_t b = 0; b < batch; ++b) dk[b] = g * src[b];
     }
     // c2r input (d_k - i d_(N'-k)) exp(i pi k / 2N').
     float* e = reinterpret_cast<float*>(ws.evaluation.data());

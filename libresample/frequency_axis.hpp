@@ -46,7 +46,17 @@ struct FrequencyOptions {
     // apply_with_offsets will be called: keep the general path (per-beam
     // offsets break the symmetry the DCT path needs).
     bool beam_offsets = false;
+    // Per-bin gain in place of the window: gain[k] multiplies bin k (frequency
+    // k / P cycles per input sample). It may reach past the input's Nyquist
+    // (k > P / 2) up to the output's: those bins take the periodic images of the
+    // input spectrum, as a spatial kernel's response does, so a filter that
+    // undoes a slice profile or weighs aliasing (the spectrum-matched filter,
+    // docs/methods.md 4.2) can shape them. Empty: the window over bins <= P / 2.
+    std::vector<double> gain;
 };
+
+// Length of the periodic extension the engine transforms: M (periodic) or 2M.
+std::size_t frequency_period(std::size_t input_size, Boundary boundary);
 
 // [LME]: a window is unnecessary below magnification 2; Welch above.
 SpectralWindow default_spectral_window(double magnification);
@@ -91,12 +101,15 @@ private:
     std::size_t grid_length_ = 0;   // L for the FFTW path
     std::size_t chirp_length_ = 0;  // FFT length for the chirp-z path (0 = FFTW path)
     std::size_t dct_length_ = 0;    // L / 2 for the DCT path (0 = not that path)
-    std::vector<fft::Complex> dct_bin_factor_;  // DCT path, per kept bin: 2 exp(-i pi k / 2M) w_k / P
+    std::vector<fft::Complex> dct_bin_factor_;  // DCT path, per bin below M: 2 exp(-i pi k / 2M) w_k / P
+    std::vector<float> dct_row_gain_;           // DCT path, gain only: per bin, its gain with the image's sign
+    std::vector<std::size_t> dct_image_bin_;    // DCT path, gain only, bins from M on: the bin below M it images
     std::vector<fft::Complex> dct_twiddle_;     // DCT path: exp(i pi k / 2N'), k <= N' / 2
     std::vector<std::size_t> dct_gather_;       // DCT path: input sample t -> its place in the reordered beam
     std::vector<std::size_t> dct_scatter_;      // DCT path: output sample j -> its place in the c2r output
     std::size_t batch_ = 0;
     std::vector<fft::Complex> bin_factor_;    // per kept bin: weight, window, phase of the offset, 1/P
+    std::vector<std::size_t> image_bin_;      // bins past P / 2 (gain only): the input bin it images, conjugated if >= P / 2
     std::vector<float> taper_;                // boundary = window: the spatial taper
     std::vector<float> compensation_;         // boundary = window: 1 / interpolated taper per output
     std::vector<fft::Complex> chirp_out_;     // w^(j^2/2) per output sample

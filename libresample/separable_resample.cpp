@@ -38,10 +38,14 @@ SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid
         AxisStep step{axis, map.input_size, map.output_size, map.magnification(), "", "", 0};
         Volume next;
         if (frequency) {
-            FrequencyOptions fo{options.boundary, options.window.value_or(default_spectral_window(map.magnification())), options.fft};
+            FrequencyOptions fo;
+            fo.boundary = options.boundary;
+            fo.window = options.window.value_or(default_spectral_window(map.magnification()));
+            fo.path = options.fft;
+            fo.gain = options.gain[axis];
             const FrequencyAxisResampler op(map, fo, plans);
             step.operation = op.uses_chirpz() ? "chirpz" : op.uses_dct() ? "fftw-dct" : "fftw";
-            step.window = spectral_window_name(fo.window);
+            step.window = fo.gain.empty() ? spectral_window_name(fo.window) : "spectrum-matched";
             step.transform_length = op.evaluation_length();
             next = apply_along_axis(*current, axis, op, threads);
         } else {

@@ -3,6 +3,7 @@
 // Separable resampling of a volume onto a grid of the same direction
 // (resample-iso): one 1-D operator per changed axis, frequency-domain or a
 // spatial kernel. Axes whose map is the identity are not touched.
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,6 +22,8 @@ struct SeparableOptions {
     Boundary boundary = Boundary::mirror;
     std::optional<SpectralWindow> window;  // freq; empty = default_spectral_window per axis
     FftPath fft = FftPath::automatic;
+    // freq: per-axis FrequencyOptions::gain (the spectrum-matched filter of --method auto); empty = the window.
+    std::array<std::vector<double>, 3> gain;
 };
 
 // What was done along one axis, for reports.

@@ -16,6 +16,7 @@ add_executable(fovea_unit_tests
   test_params.cpp
   test_files.cpp
   test_resample.cpp
+  test_spectrum_matched.cpp
   test_kernels.cpp
   test_projection.cpp
   test_wavelets.cpp

@@ -19,7 +19,7 @@ fovea_bad_spec(unknown-param "^fovea-pipeline: steps\\[1\\]\\.params\\.spacings:
   "{${GOOD_INPUT}, \"steps\": [{\"tool\": \"fvr-project\", \"save\": \"a.png\"}, {\"tool\": \"resample-iso\", \"from\": \"input\", \"params\": {\"spacings\": 1}}]}")
 fovea_bad_spec(wrong-type "^fovea-pipeline: steps\\[0\\]\\.params\\.spacing: expected a number or 3 numbers"
   "{${GOOD_INPUT}, \"steps\": [{\"tool\": \"resample-iso\", \"params\": {\"spacing\": [1, 2]}}]}")
-fovea_bad_spec(bad-choice "^fovea-pipeline: steps\\[0\\]\\.params\\.method: expected one of freq, "
+fovea_bad_spec(bad-choice "^fovea-pipeline: steps\\[0\\]\\.params\\.method: expected one of auto, freq, "
   "{${GOOD_INPUT}, \"steps\": [{\"tool\": \"resample-iso\", \"params\": {\"method\": \"sinc\"}}]}")
 fovea_bad_spec(dangling-from "^fovea-pipeline: steps\\[1\\]\\.from: 'isotropic' is not the input or an earlier step \\(input, iso\\)$"
   "{${GOOD_INPUT}, \"steps\": [{\"name\": \"iso\", \"tool\": \"resample-iso\"}, {\"tool\": \"fvr-project\", \"from\": \"isotropic\", \"save\": \"a.png\"}]}")

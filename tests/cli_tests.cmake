@@ -290,3 +290,16 @@ fovea_expect_failure(metaimage-array-count 1 "center-count.mha: unreadable heade
 file(WRITE ${BAD}/composite-params.tfm "#Insight Transform File V1.0\n#Transform 0\nTransform: CompositeTransform_double_3_3\nParameters:\nFixedParameters:\n")
 fovea_expect_failure(transform-composite-own-parameters 1 "composite-params.tfm: not a readable ITK transform file: CompositeTransform has no parameters of its own \\(line 4\\)$"
   INPUT ${BAD}/composite-params.tfm OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd --transform ${BAD}/composite-params.tfm -o ${OUT})
+
+# --- resample-iso --method auto (docs/methods.md 4.2) ---
+# R5's kind of input (cosines at other frequencies in-plane than through-plane): the misfit check rejects the
+# spectrum model, and the default is then bit-identical to the sinc interpolator.
+add_test(NAME "resample: auto falls back to sinc where the in-plane spectrum does not describe the slices"
+  COMMAND sh -c "\"${BIN}/fovea-phantom\" cosines --size 64,64,16 --spacing 0.8,0.8,3 --terms 8 --max-frequency 0.45 -o \"${WORK}/auto-cos.nrrd\" && \"${BIN}/resample-iso\" \"${WORK}/auto-cos.nrrd\" -o \"${WORK}/auto-cos-auto.nrrd\" --report \"${WORK}/auto-cos.json\" && \"${BIN}/resample-iso\" \"${WORK}/auto-cos.nrrd\" -o \"${WORK}/auto-cos-sinc.nrrd\" --method freq --window none && \"${BIN}/fovea-volume-compare\" \"${WORK}/auto-cos-auto.nrrd\" \"${WORK}/auto-cos-sinc.nrrd\" --ignore-metadata --rtol 0 --atol 0 && grep -q 'does not describe this axis' \"${WORK}/auto-cos.json\"")
+set_tests_properties("resample: auto falls back to sinc where the in-plane spectrum does not describe the slices"
+  PROPERTIES LABELS cli)
+# A slice thickness in the NRRD header is what auto uses (the report says so), and it changes the result.
+add_test(NAME "resample: auto takes the slice thickness from the NRRD header"
+  COMMAND sh -c "\"${BIN}/fovea-volume-convert\" \"${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd\" -o \"${WORK}/auto-thick.nhdr\" && sed -i 's/^kinds:/thicknesses: nan nan 10\\nkinds:/' \"${WORK}/auto-thick.nhdr\" && \"${BIN}/resample-iso\" \"${WORK}/auto-thick.nhdr\" -o \"${WORK}/auto-thick-out.nrrd\" --spacing 3.046876,3.046876,5 --report - --quiet && \"${BIN}/resample-iso\" \"${WORK}/auto-thick.nhdr\" -o \"${WORK}/auto-point-out.nrrd\" --spacing 3.046876,3.046876,5 --slice-thickness 0 --quiet && ! \"${BIN}/fovea-volume-compare\" \"${WORK}/auto-thick-out.nrrd\" \"${WORK}/auto-point-out.nrrd\" --ignore-metadata > /dev/null")
+set_tests_properties("resample: auto takes the slice thickness from the NRRD header"
+  PROPERTIES LABELS "cli;realdata" PASS_REGULAR_EXPRESSION "\"slice_thickness_source\": \"header \\(NRRD thicknesses\\)\"")

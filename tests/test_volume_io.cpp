@@ -263,3 +263,22 @@ TEST_CASE("a MetaImage header with every field MetaIO knows, CRLF and metadata r
     CHECK(std::vector<float>(loaded.volume.samples.begin(), loaded.volume.samples.end()) == std::vector<float>{1, 2, 3, 4});
     CHECK(loaded.volume.metadata.at("fovea_note") == "kept");
 }
+
+TEST_CASE("NRRD slice thicknesses reach the metadata and are not written back", "[io]") {
+    const fs::path in = scratch() / "thick.nrrd";
+    {
+        std::ofstream f(in, std::ios::binary);
+        f << "NRRD0004\ntype: float\ndimension: 3\nspace: left-posterior-superior\nsizes: 2 2 2\n"
+             "space directions: (1,0,0) (0,1,0) (0,0,3)\nthicknesses: nan nan 3.5\nkinds: domain domain domain\n"
+             "endian: little\nencoding: raw\nspace origin: (0,0,0)\n\n";
+        const float zeros[8] = {};
+        f.write(reinterpret_cast<const char*>(zeros), sizeof zeros);
+    }
+    const Volume v = io::read_volume(in.string()).volume;
+    REQUIRE(v.metadata.count("NRRD_thicknesses[2]") == 1);
+    CHECK(std::stod(v.metadata.at("NRRD_thicknesses[2]")) == 3.5);
+    CHECK(v.metadata.count("NRRD_thicknesses[0]") == 0);  // nan: no thickness
+    const fs::path out = scratch() / "thick-copy.nrrd";
+    io::write_volume(v, out.string());
+    CHECK(io::read_volume(out.string()).volume.metadata.count("NRRD_thicknesses[2]") == 0);
+}

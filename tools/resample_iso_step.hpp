@@ -13,7 +13,8 @@ struct ResampleIsoOptions {
     std::vector<int> size;
     std::string like;
     std::string grid = "centre";
-    std::string method = "freq";
+    std::string method = "auto";
+    std::string slice_thickness = "auto";
     double a = -0.5;
     int radius = 3;
     std::string fft = "auto";

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "tools/volume_io/volume_io.hpp"
 
+#include <cstdio>
 #include <itkImage.h>
 #include <itkImageFileReader.h>
 #include <itkImageFileWriter.h>
@@ -73,6 +74,14 @@ bool is_format_key(const std::string& key) {
 Metadata string_entries(const itk::MetaDataDictionary& dict) {
     Metadata out;
     for (const auto& key : dict.GetKeys()) {
+        // ITK's NRRD reader keeps per-axis slice thicknesses as doubles; resample-iso --method auto reads them.
+        // Format keys, so no writer copies them onto a resampled volume.
+        if (double thickness = 0.0; key.rfind("NRRD_thicknesses[", 0) == 0 && itk::ExposeMetaData<double>(dict, key, thickness)) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.17g", thickness);
+            out[key] = text;
+            continue;
+        }
         if (is_format_key(key)) continue;
         std::string value;
         if (itk::ExposeMetaData<std::string>(dict, key, value)) out[key] = value;

@@ -1,0 +1,229 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The spectrum-matched filter of resample-iso --method auto (docs/methods.md 4.2): it is the sinc interpolator
+// where the spectrum says the data are band-limited point samples, exact on band-limited volumes, finds a
+// known slice profile, and is deterministic.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "libresample/separable_resample.hpp"
+#include "libresample/spectrum_matched.hpp"
+
+using namespace fovea;
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+double max_abs_difference(const Volume& a, const Volume& b) {
+    double d = 0.0;
+    for (std::size_t i = 0; i < a.samples.size(); ++i) d = std::max(d, std::abs(double(a.samples[i]) - double(b.samples[i])));
+    return d;
+}
+
+double max_abs(const Volume& a) {
+    double m = 0.0;
+    for (float v : a.samples) m = std::max(m, std::abs(double(v)));
+    return m;
+}
+
+// A flat spectrum inside |f| <= band (cycles/mm), zero outside, tabulated finely up to `top`.
+PowerSpectrum flat_band(double band, double top) {
+    PowerSpectrum p;
+    p.step_per_mm = 1.0 / 4096.0;
+    const std::size_t bins = std::size_t(top / p.step_per_mm) + 1;
+    for (std::size_t i = 0; i < bins; ++i) p.power.push_back(double(i) * p.step_per_mm <= band + 1e-12 ? 1.0 : 0.0);
+    p.tail_exponent = -8.0;
+    return p;
+}
+
+// Beams along z: a few DCT basis functions of the mirror extension (exactly band-limited for it) in every axis.
+Volume band_limited(const Index3& n, const Vec3& spacing, const std::vector<std::array<int, 3>>& modes) {
+    Geometry g;
+    g.size = n;
+    g.spacing = spacing;
+    Volume v(g);
+    for (std::size_t k = 0; k < n[2]; ++k)
+        for (std::size_t j = 0; j < n[1]; ++j)
+            for (std::size_t i = 0; i < n[0]; ++i) {
+                double s = 0.0, amplitude = 1.0;
+                for (const auto& m : modes) {
+                    s += amplitude * std::cos(pi * m[0] * (double(i) + 0.5) / double(n[0])) *
+                         std::cos(pi * m[1] * (double(j) + 0.5) / double(n[1])) *
+                         std::cos(pi * m[2] * (double(k) + 0.5) / double(n[2]));
+                    amplitude *= 0.7;
+                }
+                v.at(i, j, k) = float(s);
+            }
+    return v;
+}
+
+ResampleGrid magnify_z(const Geometry& g, double factor) {
+    GridRequest r;
+    r.factor = {1.0, 1.0, factor};
+    return plan_output_grid(g, r);
+}
+
+}  // namespace
+
+TEST_CASE("the spectrum-matched filter is the sinc interpolator for band-limited point samples", "[resample][auto]") {
+    // Coarse spacing 4 mm, magnified 4x: the coarse Nyquist band is |f| <= 1/8 per mm. With P flat inside it and zero
+    // outside, and B = 1, H = P / (sum of aliases) = 1 below the Nyquist bin, 1/2 at it (its alias has the same
+    // power) and 0 past it: exactly the weights of freq --window none.
+    const PowerSpectrum p = flat_band(0.125, 0.5);
+    for (double factor : {4.0, 2.5}) {
+        const Volume coarse = band_limited({6, 5, 32}, {1.0, 1.0, 4.0}, {{0, 0, 3}, {1, 2, 9}, {2, 1, 15}});
+        const ResampleGrid grid = magnify_z(coarse.geometry, factor);
+        const AxisMap& map = grid.axes[2];
+        const std::size_t period = frequency_period(map.input_size, Boundary::mirror);
+        const std::vector<double> gain = spectrum_matched_gain(map, period, 4.0, 0.0, p, 0.0);
+        REQUIRE(gain.size() > period / 2 + 1);  // past the input's Nyquist, up to the output's
+        for (std::size_t k = 0; k < gain.size(); ++k) {
+            INFO("bin " << k << " of period " << period);
+            if (k < period / 2) CHECK(gain[k] == Approx(1.0).margin(1e-12));
+            else if (k == period / 2) CHECK(gain[k] == Approx(0.5).margin(1e-12));
+            else CHECK(gain[k] == Approx(0.0).margin(1e-12));
+        }
+        fft::PlanCache plans(1);
+        SeparableOptions sinc;
+        sinc.window = SpectralWindow::none;
+        SeparableOptions matched = sinc;
+        matched.gain[2] = gain;
+        const Volume a = resample_separable(coarse, grid, sinc, plans, 2).volume;
+        const Volume b = resample_separable(coarse, grid, matched, plans, 2).volume;
+        // Same bins, same weights; float rounding of a sum of O(P) terms of magnitude <= max |x|.
+        INFO("factor " << factor);
+        CHECK(max_abs_difference(a, b) <= 1e-5 * max_abs(a));
+    }
+}
+
+TEST_CASE("the spectrum-matched filter of auto stays exact on band-limited volumes", "[resample][auto]") {
+    // In-plane 1 mm, slices 3 mm, magnified 3x along z; every mode below the coarse Nyquist (1/6 per mm) in every
+    // axis, so freq (sinc) is exact. The measured spectrum leaks (Hann side lobes) and the noise floor is not 0, so H
+    // is not exactly 1: the error is bounded by sum over modes of a_c (|1 - H(f_c)| + sum_j |H(f_c + j)|), computed
+    // here from the filter itself, plus float rounding.
+    const Index3 n{48, 40, 24};
+    const std::vector<std::array<int, 3>> modes{{0, 0, 0}, {3, 2, 4}, {5, 7, 9}, {11, 4, 13}};
+    const Volume coarse = band_limited(n, {1.0, 1.0, 3.0}, modes);
+    const ResampleGrid grid = magnify_z(coarse.geometry, 3.0);
+    fft::PlanCache plans(1);
+    const PowerSpectrum p = measure_power_spectrum(coarse, {0, 1}, plans);
+    const double noise = 0.1 * p.noise_floor;
+    SeparableOptions sinc;
+    sinc.window = SpectralWindow::none;
+    SeparableOptions matched = sinc;
+    const AxisMap& map = grid.axes[2];
+    matched.gain[2] = spectrum_matched_gain(map, frequency_period(map.input_size, Boundary::mirror), 3.0, 0.0, p, noise);
+    const Volume exact = resample_separable(coarse, grid, sinc, plans, 2).volume;
+    const Volume got = resample_separable(coarse, grid, matched, plans, 2).volume;
+    double bound = 0.0, amplitude = 1.0;
+    for (const auto& m : modes) {
+        const double f = double(m[2]) / (2.0 * double(n[2]));  // cycles per coarse sample
+        double e = std::abs(1.0 - spectrum_matched_response(f, 3.0, map.step, 0.0, p, noise));
+        for (int j = -1; j <= 1; j += 2)
+            for (double image : {double(j) + f, double(j) - f}) e += std::abs(spectrum_matched_response(image, 3.0, map.step, 0.0, p, noise));
+        bound += amplitude * e;
+        amplitude *= 0.7;
+    }
+    INFO("bound " << bound);
+    CHECK(bound < 0.05);  // the filter is close to sinc here at all, else the check below says little
+    CHECK(max_abs_difference(got, exact) <= bound + 1e-5 * max_abs(exact));
+}
+
+TEST_CASE("the slice profile estimate finds point samples and box slices of a synthetic scan", "[resample][auto]") {
+    // An isotropic random field at 1 mm (a sum of plane waves with random directions and phases, amplitude falling
+    // as |f|^-1.5), sampled every 4 mm along z as points, or as 4 mm box slices (the average of the 4 thin slices
+    // around each, half weights on the two end ones).
+    const std::size_t nx = 48, ny = 48, nz = 192, k = 4;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    struct Wave {
+        double fx, fy, fz, phase, amplitude;
+    };
+    std::vector<Wave> waves;
+    for (int w = 0; w < 300; ++w) {
+        const double f = 0.02 + 0.46 * uni(rng), cz = 2.0 * uni(rng) - 1.0, az = 2.0 * pi * uni(rng);
+        const double r = std::sqrt(1.0 - cz * cz);
+        waves.push_back({f * r * std::cos(az), f * r * std::sin(az), f * cz, 2.0 * pi * uni(rng), std::pow(f, -1.5)});
+    }
+    std::vector<double> fine(nx * ny * nz, 0.0);
+    for (const Wave& w : waves)
+        for (std::size_t z = 0; z < nz; ++z)
+            for (std::size_t y = 0; y < ny; ++y)
+                for (std::size_t x = 0; x < nx; ++x)
+                    fine[(z * ny + y) * nx + x] += w.amplitude * std::cos(2.0 * pi * (w.fx * x + w.fy * y + w.fz * z) + w.phase);
+    Geometry g;
+    g.size = {nx, ny, nz / k};
+    g.spacing = {1.0, 1.0, double(k)};
+    Volume point(g), thick(g);
+    for (std::size_t c = 0; c < nz / k; ++c)
+        for (std::size_t i = 0; i < nx * ny; ++i) {
+            const std::size_t z0 = c * k;
+            point.samples[c * nx * ny + i] = float(fine[z0 * nx * ny + i]);
+            double acc = 0.0, weight = 0.0;
+            for (int o = -int(k) / 2; o <= int(k) / 2; ++o) {
+                const long z = long(z0) + o;
+                if (z < 0 || z >= long(nz)) continue;
+                const double wgt = (std::abs(o) == int(k) / 2) ? 0.5 : 1.0;
+                acc += wgt * fine[std::size_t(z) * nx * ny + i];
+                weight += wgt;
+            }
+            thick.samples[c * nx * ny + i] = float(acc / weight);
+        }
+    fft::PlanCache plans(1);
+    const double step = 1.0 / double(k);
+    const PowerSpectrum point_spectrum = measure_power_spectrum(point, {0, 1}, plans);
+    const PowerSpectrum thick_spectrum = measure_power_spectrum(thick, {0, 1}, plans);
+    const AxisPeriodogram point_axis = measure_axis_periodogram(point, 2, plans);
+    const AxisPeriodogram thick_axis = measure_axis_periodogram(thick, 2, plans);
+    const ProfileEstimate pe = estimate_slice_width(point_axis, 4.0, step, point_spectrum);
+    const ProfileEstimate te = estimate_slice_width(thick_axis, 4.0, step, thick_spectrum);
+    // An isotropic field: the model describes it (auto would use the filter, not fall back). Its spectrum is 300
+    // lines, lumpier than a real scan's: misfits of 0.16 and 0.19 here, about R6's largest (0.199).
+    CHECK(spectrum_misfit(point_axis, 4.0, step, pe.width, point_spectrum) < spectrum_model_misfit_limit);
+    CHECK(spectrum_misfit(thick_axis, 4.0, step, te.width, thick_spectrum) < spectrum_model_misfit_limit);
+    INFO("point: " << pe.width << " samples, thick: " << te.width << " samples");
+    // The box is 1 sample wide (the trapezoid of the thin slices is 4 mm wide). The estimate is biased thin on thick
+    // slices: the in-plane spectrum it compares with is measured on the averaged slices, smoothed too
+    // (docs/methods.md 4.2); within 0.3 of the truth, and apart from the point samples' estimate.
+    CHECK(pe.width <= 0.25);
+    CHECK(te.width >= 0.7);
+    CHECK(te.width <= 1.3);
+    CHECK(te.width - pe.width >= 0.5);
+}
+
+TEST_CASE("the choice of auto is deterministic", "[resample][auto]") {
+    const Volume coarse = band_limited({40, 36, 20}, {1.0, 1.0, 2.5}, {{0, 0, 0}, {3, 2, 4}, {9, 17, 9}, {21, 30, 17}});
+    const ResampleGrid grid = magnify_z(coarse.geometry, 2.5);
+    auto run = [&] {
+        fft::PlanCache plans(1);
+        const PowerSpectrum p = measure_power_spectrum(coarse, {0, 1}, plans);
+        const ProfileEstimate e = estimate_slice_width(measure_axis_periodogram(coarse, 2, plans), 2.5, grid.axes[2].step, p);
+        SeparableOptions o;
+        o.gain[2] = spectrum_matched_gain(grid.axes[2], frequency_period(grid.axes[2].input_size, Boundary::mirror), 2.5,
+                                          e.width, p, 0.1 * p.noise_floor);
+        return std::make_pair(o.gain[2], resample_separable(coarse, grid, o, plans, 2).volume);
+    };
+    const auto [gain_a, a] = run();
+    const auto [gain_b, b] = run();
+    CHECK(gain_a == gain_b);
+    CHECK(a.samples == b.samples);
+}
+
+TEST_CASE("the spectrum model is rejected where the in-plane spectrum does not describe the slice axis", "[resample][auto]") {
+    // R5's kind of volume: a few cosines, at other frequencies through-plane than in-plane. The in-plane spectrum is
+    // a few lines; predicting the slice axis' spectrum from it fails by orders of magnitude, so --method auto falls
+    // back to sinc (the misfit far above the limit).
+    const Index3 n{64, 64, 32};
+    const Volume v = band_limited(n, {0.8, 0.8, 3.0}, {{0, 0, 0}, {40, 3, 5}, {9, 50, 11}, {57, 21, 27}});
+    fft::PlanCache plans(1);
+    const PowerSpectrum p = measure_power_spectrum(v, {0, 1}, plans);
+    const AxisPeriodogram axis = measure_axis_periodogram(v, 2, plans);
+    const ProfileEstimate e = estimate_slice_width(axis, 3.0, 0.8 / 3.0, p);
+    const double misfit = spectrum_misfit(axis, 3.0, 0.8 / 3.0, e.width, p);
+    const double low_band = spectrum_matched_low_band_minimum(3.0, 0.8 / 3.0, e.width, p, 0.1 * p.noise_floor);
+    INFO("misfit " << misfit << ", low-band minimum " << low_band);
+    CHECK((misfit > spectrum_model_misfit_limit || low_band < spectrum_matched_low_band_limit));
+}
