@@ -266,7 +266,12 @@ Volume resample_index_affine(const Volume& input, const IndexAffine& map, const 
     std::array<bool, 3> flat{};
     for (int a = 0; a < 3; ++a) flat[a] = n[a] == 1 && out_size[a] == 1;
     rep.factorization = factor_shears(map.linear, flat);
-    Volume out = beam_shear_resample(input, map.linear, map.offset, out_size, *rep.factorization, plans, threads, &rep.shear);
+    BeamShearFilters filters;
+    filters.sinc = options.sinc;
+    for (int a = 0; a < 3; ++a)  // input axis a is the permuted volume's axis target_axis[a]
+        if (options.spectrum_models[a]) filters.models[rep.factorization->permutation.target_axis[a]] = &*options.spectrum_models[a];
+    Volume out = beam_shear_resample(input, map.linear, map.offset, out_size, *rep.factorization, plans, threads, &rep.shear,
+                                     filters);
     // Fill outside the input (ITK IsInsideBuffer: [-0.5, n - 0.5) per axis), as the spatial path does.
     std::vector<std::size_t> inside_per_row(out_size[1] * out_size[2], 0);
     parallel_for(out_size[1] * out_size[2], threads, [&](std::size_t row) {

@@ -11,6 +11,7 @@
 // (beam_shear.hpp); the spatial methods evaluate their kernel at v directly.
 // Samples whose v lies outside [-0.5, n - 0.5) on some axis (ITK's
 // IsInsideBuffer) get the fill value.
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -60,6 +61,10 @@ const char* affine_method_name(AffineMethod m);
 struct AffineResampleOptions {
     AffineMethod method = AffineMethod::freq;
     float fill = 0.0f;
+    // freq: no spectral window on any pass, and per INPUT axis the spectrum-matched filter's model for its first
+    // pass where it magnifies (--method auto; beam_shear.hpp's BeamShearFilters after the permutation).
+    bool sinc = false;
+    std::array<std::optional<SpectrumModel>, 3> spectrum_models;
 };
 
 struct AffineResampleReport {

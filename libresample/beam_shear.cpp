@@ -188,7 +188,7 @@ std::vector<Grid> plan_grids(const std::vector<OffsetPass>& passes, const Index3
 
 // One pass: every beam along the pass axis of `in` (grid gi) into a new volume of grid go.
 Volume run_pass(const Volume& in, const OffsetPass& p, const Grid& gi, const Grid& go, fft::PlanCache& plans, int threads,
-                BeamShearStats& st, bool count_input) {
+                BeamShearStats& st, bool count_input, bool sinc, const SpectrumModel* model) {
     const int a = p.pass.axis;
     const double scale = p.pass.scale();
     // Buffer position along a of sample j of the beam at buffer coordinates i (other axes):
@@ -199,10 +199,13 @@ Volume run_pass(const Volume& in, const OffsetPass& p, const Grid& gi, const Gri
     shear[a] = 0.0;
     FrequencyOptions options;
     options.boundary = Boundary::mirror;
-    options.window = default_spectral_window(1.0 / scale);
+    options.window = sinc ? SpectralWindow::none : default_spectral_window(1.0 / scale);
     options.beam_offsets = true;
-    const FrequencyAxisResampler op(AxisMap{gi.size[a], go.size[a], first, scale}, options, plans);
+    const AxisMap map{gi.size[a], go.size[a], first, scale};
+    if (model && scale < 1.0) options.gain = spectrum_matched_gain(map, frequency_period(map.input_size, options.boundary), *model);
+    const FrequencyAxisResampler op(map, options, plans);
     st.evaluation.push_back(op.uses_chirpz() ? "chirpz" : "fftw");
+    st.filter.push_back(options.gain.empty() ? spectral_window_name(options.window) : "spectrum-matched");
     Geometry g = in.geometry;
     g.size = go.size;
     Volume out(g);
@@ -215,7 +218,8 @@ Volume run_pass(const Volume& in, const OffsetPass& p, const Grid& gi, const Gri
 }  // namespace
 
 Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
-                           const ShearFactorization& f, fft::PlanCache& plans, int threads, BeamShearStats* stats) {
+                           const ShearFactorization& f, fft::PlanCache& plans, int threads, BeamShearStats* stats,
+                           const BeamShearFilters& filters) {
     BeamShearStats local;
     BeamShearStats& st = stats ? *stats : local;
     st = {};
@@ -235,11 +239,20 @@ Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& 
     const std::vector<Grid> grids = plan_grids(passes, source.size(), out_size);
     if (passes.empty()) return permuted ? std::move(*permuted) : input;  // identity after the permutation
 
-    Volume current = run_pass(source, passes[0], grids[0], grids[1], plans, threads, st, bool(permuted));
+    std::array<bool, 3> resampled{};  // an axis' model holds for its first pass only
+    auto model_for = [&](const OffsetPass& p) {
+        const int a = p.pass.axis;
+        const SpectrumModel* m = resampled[a] ? nullptr : filters.models[a];
+        resampled[a] = true;
+        return m;
+    };
+    Volume current = run_pass(source, passes[0], grids[0], grids[1], plans, threads, st, bool(permuted), filters.sinc,
+                              model_for(passes[0]));
     permuted.reset();
     for (std::size_t k = 2; k <= passes.size(); ++k) {
         st.intermediate_sizes.push_back(grids[k - 1].size);
-        current = run_pass(current, passes[k - 1], grids[k - 1], grids[k], plans, threads, st, true);
+        current = run_pass(current, passes[k - 1], grids[k - 1], grids[k], plans, threads, st, true, filters.sinc,
+                           model_for(passes[k - 1]));
     }
     return current;
 }

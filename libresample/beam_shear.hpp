@@ -25,17 +25,28 @@
 // (an axis keeps the input's offset until its first pass and has none after).
 // Samples whose input position lies outside the data carry the interpolant's
 // mirror continuation; the caller overwrites them with the fill value.
+#include <array>
 #include <vector>
 
 #include "libresample/fft_plan_cache.hpp"
 #include "libresample/shear_factorization.hpp"
+#include "libresample/spectrum_matched.hpp"
 #include "libresample/volume.hpp"
 
 namespace fovea {
 
+// How the passes weigh their bins: freq's window default per pass (Welch from magnification 2), or with `sinc`
+// none, and on the first pass along a source (permuted) axis that has a model and magnifies, the spectrum-matched
+// gain (--method auto, docs/methods.md 4.2). Later passes along an axis read resampled data: no model there.
+struct BeamShearFilters {
+    bool sinc = false;
+    std::array<const SpectrumModel*, 3> models{};
+};
+
 struct BeamShearStats {
     std::vector<Index3> intermediate_sizes;  // after the permutation, after each pass but the last
     std::vector<std::string> evaluation;     // per pass: "fftw" or "chirpz"
+    std::vector<std::string> filter;         // per pass: the window's name or "spectrum-matched"
     std::size_t peak_buffer_samples = 0;     // largest sum of live buffers (not counting the input)
 };
 
@@ -44,6 +55,6 @@ struct BeamShearStats {
 // run batches of beams.
 Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
                            const ShearFactorization& factorization, fft::PlanCache& plans, int threads,
-                           BeamShearStats* stats = nullptr);
+                           BeamShearStats* stats = nullptr, const BeamShearFilters& filters = {});
 
 }  // namespace fovea

@@ -150,6 +150,10 @@ double spectrum_matched_response(double f, double spacing_mm, double step, doubl
     return p.at(f / spacing_mm) * normalised_sinc(width * f) / denominator;
 }
 
+std::vector<double> spectrum_matched_gain(const AxisMap& map, std::size_t period, const SpectrumModel& model) {
+    return spectrum_matched_gain(map, period, model.spacing_mm, model.width, model.power, model.noise);
+}
+
 double spectrum_matched_low_band_minimum(double spacing_mm, double step, double width, const PowerSpectrum& p, double noise) {
     double lowest = std::numeric_limits<double>::infinity();
     for (int i = 0; i <= 64; ++i)

@@ -51,6 +51,15 @@ double spectrum_matched_response(double f, double spacing_mm, double step, doubl
 std::vector<double> spectrum_matched_gain(const AxisMap& map, std::size_t period, double spacing_mm, double width,
                                           const PowerSpectrum& p, double noise);
 
+// What the filter needs along one axis: the spectrum, the axis' spacing, the profile width (input samples) and N.
+struct SpectrumModel {
+    PowerSpectrum power;
+    double spacing_mm = 1.0;
+    double width = 0.0;
+    double noise = 0.0;
+};
+std::vector<double> spectrum_matched_gain(const AxisMap& map, std::size_t period, const SpectrumModel& model);
+
 // The mean periodogram along the magnified axis itself (its coarse samples), as measure_power_spectrum's.
 struct AxisPeriodogram {
     std::vector<double> power;  // bins 0..length/2, bin k at k / length cycles per sample

@@ -59,7 +59,7 @@ fovea_expect_failure(rotate-zero-axis 2 "--axis: the axis has zero length"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd -o ${OUT} --axis 0,0,0 --angle 5)
 fovea_expect_failure(rotate-transform-and-motion 2 "--transform: give either a transform file or"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd -o ${OUT} --transform ${RWORK}/euler.tfm --rotate 1,2,3)
-fovea_expect_failure(rotate-bad-method 2 "--method: expected one of freq, cubic"
+fovea_expect_failure(rotate-bad-method 2 "--method: expected one of auto, freq, cubic"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd -o ${OUT} --method lanczos)
 fovea_expect_failure(rotate-huge-grid 2 "output grid of .* samples is too large"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd -o ${OUT} --scale 1000)

@@ -32,8 +32,11 @@ target_link_libraries(fovea_projection_tools PUBLIC fovea_fvr fovea_cli)
 
 # Each tool's parameters and compute as a Step (common/step.hpp): its
 # executable and the pipeline runner link the same code.
+# --method auto's analysis, shared by resample-iso and rotate-scaled.
+add_library(fovea_spectrum_choice STATIC spectrum_model_choice.cpp)
+target_link_libraries(fovea_spectrum_choice PUBLIC fovea_cli fovea_resample)
 add_library(fovea_volume_steps STATIC resample_iso_step.cpp)
-target_link_libraries(fovea_volume_steps PUBLIC fovea_volume_io)
+target_link_libraries(fovea_volume_steps PUBLIC fovea_volume_io fovea_spectrum_choice)
 add_library(fovea_image_steps STATIC phantom_step.cpp fvr_project_step.cpp wavelet_preview_step.cpp check_image_step.cpp)
 target_link_libraries(fovea_image_steps PUBLIC fovea_projection_tools fovea_image_io fovea_volume_io)
 
@@ -46,5 +49,5 @@ add_library(fovea_gradient_steps STATIC gradient_shade_step.cpp)
 target_link_libraries(fovea_gradient_steps PUBLIC fovea_fvr fovea_image_io fovea_volume_io)
 fovea_tool(gradient-shade gradient_shade.cpp fovea_gradient_steps)
 add_library(fovea_rotate_step STATIC rotate_scaled_step.cpp)
-target_link_libraries(fovea_rotate_step PUBLIC fovea_volume_io)
+target_link_libraries(fovea_rotate_step PUBLIC fovea_volume_io fovea_spectrum_choice)
 fovea_tool(rotate-scaled rotate_scaled.cpp fovea_rotate_step)

@@ -8,7 +8,7 @@
 #include <optional>
 
 #include "libresample/separable_resample.hpp"
-#include "libresample/spectrum_matched.hpp"
+#include "tools/spectrum_model_choice.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/nan_policy.hpp"
@@ -49,112 +49,6 @@ void warn_failure_zones(ToolContext& ctx, const Volume& input, const ResampleGri
                      ") without low-pass filtering: components above the new Nyquist frequency alias "
                      "(docs/stability.md); --method freq removes them");
     }
-}
-
-// Header slice thickness along `axis` (NRRD thicknesses, as ITK's reader names it), if finite and > 0.
-std::optional<double> header_thickness(const Volume& v, int axis) {
-    const auto it = v.metadata.find("NRRD_thicknesses[" + std::to_string(axis) + "]");
-    if (it == v.metadata.end()) return std::nullopt;
-    char* end = nullptr;
-    const double t = std::strtod(it->second.c_str(), &end);
-    if (end == it->second.c_str() || !std::isfinite(t) || t <= 0.0) return std::nullopt;
-    return t;
-}
-
-std::optional<double> thickness_option(const std::string& text) {
-    if (text == "auto" || text == "estimate") return std::nullopt;
-    char* end = nullptr;
-    const double t = std::strtod(text.c_str(), &end);
-    if (end == text.c_str() || *end != '\0' || !std::isfinite(t) || t < 0.0)
-        throw UsageError("--slice-thickness: '" + text + "' is not auto, estimate or a thickness in mm >= 0");
-    return t;
-}
-
-// --method auto (docs/methods.md 4.2): per magnified axis, the power spectrum from the axes at least 1.2x finer,
-// the slice profile (option, header or estimate) and the spectrum-matched filter's gains; what it chose, for the report.
-nlohmann::json choose_spectrum_matched(const Volume& input, const ResampleGrid& grid, const std::string& thickness_text,
-                                       SeparableOptions& so, fft::PlanCache& plans) {
-    const std::optional<double> given = thickness_option(thickness_text);
-    nlohmann::json report = nlohmann::json::object();
-    so.window = SpectralWindow::none;  // every axis without the filter gets the sinc interpolator (or anti-aliasing)
-    for (int a = 0; a < 3; ++a) {
-        const AxisMap& map = grid.axes[a];
-        if (map.identity()) continue;
-        nlohmann::json& r = report[std::to_string(a)];
-        const double spacing = input.geometry.spacing[a];
-        if (map.step >= 1.0) {
-            r = {{"filter", "freq (anti-aliased)"}, {"why", "the axis is not magnified"}};
-            continue;
-        }
-        std::vector<int> finer;
-        for (int b = 0; b < 3; ++b)
-            if (b != a && input.size()[b] >= 8 && input.geometry.spacing[b] * 1.2 <= spacing) finer.push_back(b);
-        if (finer.empty()) {
-            r = {{"filter", "freq (sinc)"}, {"why", "no axis is 1.2x finer than this one to measure the spectrum along"}};
-            continue;
-        }
-        if (map.input_size < 8) {
-            r = {{"filter", "freq (sinc)"}, {"why", "fewer than 8 samples: too few to check the spectrum model against"}};
-            continue;
-        }
-        const PowerSpectrum p = measure_power_spectrum(input, finer, plans);
-        const AxisPeriodogram own = measure_axis_periodogram(input, a, plans);
-        double width_mm = 0.0;
-        std::string source;
-        nlohmann::json estimate;
-        const std::optional<double> header = header_thickness(input, a);
-        if (given) {
-            width_mm = *given, source = "--slice-thickness";
-        } else if (header && thickness_text == "auto") {
-            width_mm = *header, source = "header (NRRD thicknesses)";
-        } else {
-            const ProfileEstimate e = estimate_slice_width(own, spacing, map.step, p);
-            width_mm = e.width * spacing, source = "estimated from the spectra";
-            estimate = {{"width_samples", e.width}, {"candidates_samples", e.widths}, {"misfit", e.misfit}};
-        }
-        const double misfit = spectrum_misfit(own, spacing, map.step, width_mm / spacing, p);
-        if (!(misfit <= spectrum_model_misfit_limit)) {
-            r = {{"filter", "freq (sinc)"},
-                 {"why", "the spectrum measured along axes " + nlohmann::json(p.axes).dump() +
-                             " does not describe this axis (misfit " + two_digits(misfit) + ", limit " +
-                             two_digits(spectrum_model_misfit_limit) + ")"},
-                 {"slice_thickness_mm", width_mm},
-                 {"slice_thickness_source", source},
-                 {"misfit", misfit}};
-            if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
-            continue;
-        }
-        const double noise = 0.1 * p.noise_floor;
-        const double low_band = spectrum_matched_low_band_minimum(spacing, map.step, width_mm / spacing, p, noise);
-        if (!(low_band >= spectrum_matched_low_band_limit)) {
-            r = {{"filter", "freq (sinc)"},
-                 {"why", "the filter would keep only " + two_digits(low_band) +
-                             " of the signal below half the Nyquist frequency (limit " +
-                             two_digits(spectrum_matched_low_band_limit) +
-                             "): the measured spectrum has gaps the object's does not"},
-                 {"slice_thickness_mm", width_mm},
-                 {"slice_thickness_source", source},
-                 {"misfit", misfit},
-                 {"low_band_minimum", low_band}};
-            if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
-            continue;
-        }
-        so.gain[a] = spectrum_matched_gain(map, frequency_period(map.input_size, so.boundary), spacing, width_mm / spacing, p, noise);
-        nlohmann::json response = nlohmann::json::object();
-        for (double frac : {0.25, 0.5, 0.75, 1.0, 1.25, 1.5})
-            response[two_digits(frac)] = spectrum_matched_response(0.5 * frac, spacing, map.step, width_mm / spacing, p, noise);
-        r = {{"filter", "spectrum-matched"},
-             {"spectrum_axes", p.axes},
-             {"spectrum_beams", p.beams},
-             {"slice_thickness_mm", width_mm},
-             {"slice_thickness_source", source},
-             {"misfit", misfit},
-             {"low_band_minimum", low_band},
-             {"noise", noise},
-             {"response_at_input_nyquist_fraction", response}};
-        if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
-    }
-    return report;
 }
 
 GridRequest grid_request(const ResampleIsoOptions& opt, ToolContext* ctx) {
@@ -205,10 +99,7 @@ ResampleIsoStep::ResampleIsoStep() {
                "auto: the spectrum-matched filter for this scan's spectrum and slice profile (freq where no axis is finer); "
                "freq: trigonometric (sinc-exact) interpolation; or a spatial kernel")
         .one_of({"auto", "freq", "cubic", "linear", "nearest", "lanczos", "bspline3"});
-    params.add("slice-thickness", opt.slice_thickness,
-               "auto: slice profile width from the header (NRRD thicknesses), else estimated from the spectra; estimate; "
-               "or MM (0 = point samples)")
-        .named("auto|estimate|MM");
+    params.add("slice-thickness", opt.slice_thickness, slice_thickness_help).named("auto|estimate|MM");
     params.add("a", opt.a, "Keys cubic parameter (-0.5 Catmull-Rom)");
     params.add("radius", opt.radius, "Lanczos radius").at_least(1).at_most(16);
     params.add("fft", opt.fft, "freq: FFTW on the output grid where it allows, else chirp-z").one_of({"auto", "fftw", "chirpz"});
@@ -262,7 +153,16 @@ Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& i
     warn_failure_zones(ctx, input, grid, so.method, so.boundary);
     if (opt.method == "auto") {
         auto stage = ctx.stage("analyse");
-        ctx.report_extra()["auto"] = choose_spectrum_matched(input, grid, opt.slice_thickness, so, ctx.plans(1));
+        std::array<std::optional<double>, 3> steps;
+        for (int a = 0; a < 3; ++a)
+            if (!grid.axes[a].identity()) steps[a] = grid.axes[a].step;
+        const SpectrumModelChoice choice = choose_spectrum_models(input, steps, opt.slice_thickness, ctx.plans(1));
+        so.window = SpectralWindow::none;  // the axes without the filter get the sinc interpolator (or anti-aliasing)
+        for (int a = 0; a < 3; ++a)
+            if (choice.models[a])
+                so.gain[a] = spectrum_matched_gain(grid.axes[a], frequency_period(grid.axes[a].input_size, so.boundary),
+                                                   *choice.models[a]);
+        ctx.report_extra()["auto"] = choice.report;
     }
 
     const ValueRange input_range = value_range(input);

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "tools/rotate_scaled_step.hpp"
 
+#include "tools/spectrum_model_choice.hpp"
+
 #include <cmath>
 
 #include <nlohmann/json.hpp>
@@ -40,7 +42,8 @@ nlohmann::json factorization_json(const ShearFactorization& f, const BeamShearSt
         passes.push_back({{"axis", names[p.axis]},
                           {"scale", p.scale()},
                           {"shears", shears},
-                          {"evaluation", k < stats.evaluation.size() ? stats.evaluation[k] : ""}});
+                          {"evaluation", k < stats.evaluation.size() ? stats.evaluation[k] : ""},
+                          {"filter", k < stats.filter.size() ? stats.filter[k] : ""}});
     }
     nlohmann::json sizes = nlohmann::json::array();
     for (const auto& s : stats.intermediate_sizes) sizes.push_back(s);
@@ -84,8 +87,11 @@ void add_rotate_scaled_params(cli::ParamTable& params, RotateScaledOptions& opt)
     params.add("reference", opt.reference, "Resample onto this volume's grid (the fixed image of a registration)").named("REF");
     params.add("spacing", opt.spacing, "Output spacing in mm without --reference [default: the input's]").list_of({1, 3}).named("S|SX,SY,SZ");
     params.add("fill", opt.fill, "Value of output samples outside the input").named("VALUE");
-    params.add("method", opt.method, "freq: beam shears exact in the frequency domain; or a spatial kernel (bspline3 prefiltered)")
-        .one_of({"freq", "cubic", "linear", "nearest", "bspline3"});
+    params.add("method", opt.method,
+               "auto: freq's beam shears with the spectrum-matched filter on each magnified axis' first pass "
+               "(resample-iso's auto); freq: beam shears exact in the frequency domain; or a spatial kernel (bspline3 prefiltered)")
+        .one_of({"auto", "freq", "cubic", "linear", "nearest", "bspline3"});
+    params.add("slice-thickness", opt.slice_thickness, slice_thickness_help).named("auto|estimate|MM");
     add_nan_param(params, opt.nan);
     io::add_volume_output_params(params, opt.out);
 }
@@ -168,8 +174,21 @@ Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Vol
     const Geometry grid = rotate_scaled_grid(opt, input.geometry, t, &ctx);
 
     AffineResampleOptions ro;
-    ro.method = parse_affine_method(opt.method);
+    ro.method = parse_affine_method(opt.method == "auto" ? "freq" : opt.method);
     ro.fill = float(opt.fill);
+    if (opt.method != "auto" && opt.slice_thickness != "auto") ctx.warn("--slice-thickness applies to --method auto only");
+    if (opt.method == "auto") {
+        auto stage = ctx.stage("analyse");
+        // Input samples per output sample along each input axis: the length of its row of the index map.
+        const IndexAffine map = index_space_map(input.geometry, grid, t);
+        std::array<std::optional<double>, 3> steps;
+        for (int a = 0; a < 3; ++a)
+            if (input.size()[a] > 1) steps[a] = std::sqrt(dot(map.linear[a], map.linear[a]));
+        SpectrumModelChoice choice = choose_spectrum_models(input, steps, opt.slice_thickness, ctx.plans(1));
+        ro.sinc = true;
+        ro.spectrum_models = std::move(choice.models);
+        ctx.report_extra()["auto"] = choice.report;
+    }
     AffineResampleReport rep;
     Volume out = [&] {
         auto stage = ctx.stage("resample");

@@ -29,7 +29,8 @@ struct RotateScaledOptions {
     std::string reference;  // output grid of this volume
     std::vector<double> spacing;
     double fill = 0.0;
-    std::string method = "freq";
+    std::string method = "auto";
+    std::string slice_thickness = "auto";
     std::string nan = "error";
     io::VolumeOutputOptions out;
 };

@@ -1,0 +1,137 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "tools/spectrum_model_choice.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "tools/common/errors.hpp"
+
+namespace fovea {
+
+const char* const slice_thickness_help =
+    "auto: method auto's slice profile width from the header (NRRD thicknesses), else estimated from the spectra; "
+    "estimate; or MM (0 = point samples)";
+
+namespace {
+
+std::string two_digits(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.2g", v);
+    return text;
+}
+
+// Header slice thickness along `axis` (NRRD thicknesses, as ITK's reader names it), if finite and > 0.
+std::optional<double> header_thickness(const Volume& v, int axis) {
+    const auto it = v.metadata.find("NRRD_thicknesses[" + std::to_string(axis) + "]");
+    if (it == v.metadata.end()) return std::nullopt;
+    char* end = nullptr;
+    const double t = std::strtod(it->second.c_str(), &end);
+    if (end == it->second.c_str() || !std::isfinite(t) || t <= 0.0) return std::nullopt;
+    return t;
+}
+
+std::optional<double> thickness_option(const std::string& text) {
+    if (text == "auto" || text == "estimate") return std::nullopt;
+    char* end = nullptr;
+    const double t = std::strtod(text.c_str(), &end);
+    if (end == text.c_str() || *end != '\0' || !std::isfinite(t) || t < 0.0)
+        throw UsageError("--slice-thickness: '" + text + "' is not auto, estimate or a thickness in mm >= 0");
+    return t;
+}
+
+}  // namespace
+
+SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array<std::optional<double>, 3>& steps,
+                                           const std::string& thickness_text, fft::PlanCache& plans) {
+    const std::optional<double> given = thickness_option(thickness_text);
+    SpectrumModelChoice choice;
+    nlohmann::json& report = choice.report;
+    for (int a = 0; a < 3; ++a) {
+        if (!steps[a]) continue;
+        const double step = *steps[a];
+        const std::size_t length = input.size()[a];
+        nlohmann::json& r = report[std::to_string(a)];
+        const double spacing = input.geometry.spacing[a];
+        if (step >= 1.0) {
+            r = {{"filter", "freq (anti-aliased)"}, {"why", "the axis is not magnified"}};
+            continue;
+        }
+        // The filter also undoes the slice profile, which changes samples that stay where they were: it is for
+        // slice interpolation, not for the near-unit steps of a rotation or a small rescale.
+        if (step > 1.0 / 1.2) {
+            r = {{"filter", "freq (sinc)"}, {"why", "magnified less than 1.2x"}};
+            continue;
+        }
+        std::vector<int> finer;
+        for (int b = 0; b < 3; ++b)
+            if (b != a && input.size()[b] >= 8 && input.geometry.spacing[b] * 1.2 <= spacing) finer.push_back(b);
+        if (finer.empty()) {
+            r = {{"filter", "freq (sinc)"}, {"why", "no axis is 1.2x finer than this one to measure the spectrum along"}};
+            continue;
+        }
+        if (length < 8) {
+            r = {{"filter", "freq (sinc)"}, {"why", "fewer than 8 samples: too few to check the spectrum model against"}};
+            continue;
+        }
+        const PowerSpectrum p = measure_power_spectrum(input, finer, plans);
+        const AxisPeriodogram own = measure_axis_periodogram(input, a, plans);
+        double width_mm = 0.0;
+        std::string source;
+        nlohmann::json estimate;
+        const std::optional<double> header = header_thickness(input, a);
+        if (given) {
+            width_mm = *given, source = "--slice-thickness";
+        } else if (header && thickness_text == "auto") {
+            width_mm = *header, source = "header (NRRD thicknesses)";
+        } else {
+            const ProfileEstimate e = estimate_slice_width(own, spacing, step, p);
+            width_mm = e.width * spacing, source = "estimated from the spectra";
+            estimate = {{"width_samples", e.width}, {"candidates_samples", e.widths}, {"misfit", e.misfit}};
+        }
+        const double misfit = spectrum_misfit(own, spacing, step, width_mm / spacing, p);
+        if (!(misfit <= spectrum_model_misfit_limit)) {
+            r = {{"filter", "freq (sinc)"},
+                 {"why", "the spectrum measured along axes " + nlohmann::json(p.axes).dump() +
+                             " does not describe this axis (misfit " + two_digits(misfit) + ", limit " +
+                             two_digits(spectrum_model_misfit_limit) + ")"},
+                 {"slice_thickness_mm", width_mm},
+                 {"slice_thickness_source", source},
+                 {"misfit", misfit}};
+            if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
+            continue;
+        }
+        const double noise = 0.1 * p.noise_floor;
+        const double low_band = spectrum_matched_low_band_minimum(spacing, step, width_mm / spacing, p, noise);
+        if (!(low_band >= spectrum_matched_low_band_limit)) {
+            r = {{"filter", "freq (sinc)"},
+                 {"why", "the filter would keep only " + two_digits(low_band) +
+                             " of the signal below half the Nyquist frequency (limit " +
+                             two_digits(spectrum_matched_low_band_limit) +
+                             "): the measured spectrum has gaps the object's does not"},
+                 {"slice_thickness_mm", width_mm},
+                 {"slice_thickness_source", source},
+                 {"misfit", misfit},
+                 {"low_band_minimum", low_band}};
+            if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
+            continue;
+        }
+        choice.models[a] = SpectrumModel{p, spacing, width_mm / spacing, noise};
+        nlohmann::json response = nlohmann::json::object();
+        for (double frac : {0.25, 0.5, 0.75, 1.0, 1.25, 1.5})
+            response[two_digits(frac)] = spectrum_matched_response(0.5 * frac, spacing, step, width_mm / spacing, p, noise);
+        r = {{"filter", "spectrum-matched"},
+             {"spectrum_axes", p.axes},
+             {"spectrum_beams", p.beams},
+             {"slice_thickness_mm", width_mm},
+             {"slice_thickness_source", source},
+             {"misfit", misfit},
+             {"low_band_minimum", low_band},
+             {"noise", noise},
+             {"response_at_input_nyquist_fraction", response}};
+        if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
+    }
+    return choice;
+}
+
+}  // namespace fovea
