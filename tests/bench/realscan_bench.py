@@ -8,7 +8,8 @@ largest spacing; the last axis when they are equal) and is interpolated back ont
 along the slice axis, origin at the first kept slice). Two models of the kept slices:
   point  the kept slices are the original slices; only the dropped slices are scored;
   thick  each kept slice is the box average of the k thin slices centred on it (half weights on the two end
-         slices for even k), as a thick-slice reconstruction; every slice is scored.
+         slices for even k), as a thick-slice reconstruction; every slice is scored. The file records the slab
+         width (NRRD thicknesses), as a thick-slice series records its slice thickness.
 One coarse gap at each end (and any slice past the last kept one) is left out of the score. Scores: PSNR with
 the original volume's value range (max - min) as peak, and RMS(error) / RMS(reference) over the scored slices.
 
@@ -99,8 +100,10 @@ VOLUMES = [
 ]
 
 FOVEA = [
-    {"id": "fovea:freq", "short": "freq default", "label": "fovea freq (defaults)", "args": ["--method", "freq"],
-     "default": True},
+    {"id": "fovea:auto", "short": "auto (default)", "label": "fovea auto (the default)", "args": [], "default": True},
+    {"id": "fovea:auto-est", "short": "auto, estimated", "label": "fovea auto, profile estimated",
+     "args": ["--method", "auto", "--slice-thickness", "estimate"], "adaptive": True},
+    {"id": "fovea:freq", "short": "freq welch", "label": "fovea freq (--window auto: Welch)", "args": ["--method", "freq"]},
     {"id": "fovea:freq-none", "short": "freq none", "label": "fovea freq --window none",
      "args": ["--method", "freq", "--window", "none"]},
     {"id": "fovea:cubic", "short": "cubic", "label": "fovea cubic (Keys a=-0.5)", "args": ["--method", "cubic"]},
@@ -108,6 +111,13 @@ FOVEA = [
     {"id": "fovea:lanczos", "short": "lanczos3", "label": "fovea lanczos r=3", "args": ["--method", "lanczos"]},
     {"id": "fovea:bspline3", "short": "bspline3", "label": "fovea bspline3", "args": ["--method", "bspline3"]},
     {"id": "fovea:nearest", "short": "nearest", "label": "fovea nearest", "args": ["--method", "nearest"]},
+    # Item 5: registration resampling onto the finer (fixed) grid, here with an identity transform.
+    {"id": "fovea:rotate-auto", "short": "rotate auto", "label": "fovea rotate-scaled (its default, auto)",
+     "tool": "rotate-scaled", "args": [], "rotate": True},
+    {"id": "fovea:rotate-freq", "short": "rotate freq", "label": "fovea rotate-scaled --method freq",
+     "tool": "rotate-scaled", "args": ["--method", "freq"], "rotate": True},
+    {"id": "fovea:rotate-bspline3", "short": "rotate bspline3", "label": "fovea rotate-scaled --method bspline3",
+     "tool": "rotate-scaled", "args": ["--method", "bspline3"], "rotate": True},
 ]
 
 PEERS = [
@@ -352,8 +362,27 @@ def make_kept(original, out_path, axis, k, model):
     out.SetOrigin(image.GetOrigin())  # the first kept slice is slice 0
     out.SetDirection(image.GetDirection())
     sitk.WriteImage(out, out_path, False)
+    thickness = None
+    if model == "thick":
+        # A thick-slice series says how thick its slices are (DICOM SliceThickness); here the NRRD field.
+        thickness = k * image.GetSpacing()[axis]
+        record_thickness(out_path, axis, thickness)
     return {"count": len(kept), "indices_first_last": [kept[0], kept[-1]], "spacing": spacing,
-            "origin": list(image.GetOrigin()), "pixel_type": out.GetPixelIDTypeAsString()}
+            "origin": list(image.GetOrigin()), "pixel_type": out.GetPixelIDTypeAsString(),
+            "header_thickness_mm": thickness}
+
+
+def record_thickness(path, axis, thickness):
+    """Adds `thicknesses: nan nan T` (T on `axis`) to an NRRD header written by SimpleITK, which writes none."""
+    with open(path, "rb") as f:
+        data = f.read()
+    end = data.index(b"\n\n")
+    values = ["nan"] * 3
+    values[axis] = repr(float(thickness))
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(data[:end] + b"\nthicknesses: " + " ".join(values).encode() + data[end:])
+    os.replace(tmp, path)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -500,8 +529,9 @@ class Bench:
         out = os.path.join(case_dir, variant["id"].replace(":", "_") + ".nrrd")
         report = out + ".report.json"
         wisdom = os.path.join(case_dir, "fftw.wisdom")
-        command = [self.tool("resample-iso"), kept, "-o", out, "--like", original, *variant["args"],
-                   "--threads", str(THREADS), "--report", report]
+        tool = variant.get("tool", "resample-iso")
+        grid = ["--reference", original] if tool == "rotate-scaled" else ["--like", original]
+        command = [self.tool(tool), kept, "-o", out, *grid, *variant["args"], "--threads", str(THREADS), "--report", report]
         entry = {"id": variant["id"], "label": variant["label"], "kind": "fovea", "command": shown(command)}
         attempts = []
         for attempt in range(2):
@@ -528,11 +558,18 @@ class Bench:
         other, runs = min(attempts, key=lambda a: a[0]["foreign_share"] if a[0] else 0.0)
         last = runs[-1]["report"]
         entry["time"] = {"job": benchlib.stats([r["wall"] for r in runs]),
-                         "call": benchlib.stats([r["stages"].get("resample") for r in runs])}
+                         "call": benchlib.stats([r["stages"].get("resample", 0.0) + r["stages"].get("analyse", 0.0)
+                                                 for r in runs])}
         entry["stages_median"] = {k: statistics.median(r["stages"][k] for r in runs) for k in runs[-1]["stages"]}
         entry["peak_rss_mib"] = max(r["peak_rss_mib"] or 0 for r in runs)
         entry["axes"] = last.get("results", {}).get("axes")
         entry["warnings"] = last.get("warnings", [])
+        auto = last.get("results", {}).get("auto")
+        if auto:  # --method auto: what it chose along the slice axis
+            entry["auto"] = auto
+            chosen = next(iter(auto.values()))
+            entry["auto_thickness_mm"] = chosen.get("slice_thickness_mm")
+            entry["auto_thickness_source"] = chosen.get("slice_thickness_source")
         entry["other_cpu"] = other
         if len(attempts) > 1:
             entry["attempts_other_share"] = [a[0]["foreign_share"] for a in attempts if a[0]]
@@ -656,13 +693,18 @@ def run_case(bench, vol, vol_dir, original, axis, ref, peak, model, k, geometry)
             "results": results, "pairs": pairs, "cpu": benchlib.foreign_cpu(snapshot, benchlib.cpu_snapshot())}
 
 
+DEFAULT_ID = next(m["id"] for m in FOVEA if m.get("default"))
+ADAPTIVE_IDS = {m["id"] for m in FOVEA if m.get("default") or m.get("adaptive") or m.get("rotate")}
+ROTATE_IDS = [m["id"] for m in FOVEA if m.get("rotate")]
+
+
 def gaps_of(results):
     rows = []
     for vid, v in results["volumes"].items():
         for c in v.get("cases", []):
             ok = {e["id"]: e for e in c["results"] if e.get("score")}
-            d = ok.get("fovea:freq")
-            others = [e for i, e in ok.items() if i != "fovea:freq"]
+            d = ok.get(DEFAULT_ID)
+            others = [e for i, e in ok.items() if i not in ADAPTIVE_IDS]
             if not d or not others:
                 continue
             best = max(others, key=lambda e: e["score"]["psnr_db"])
@@ -672,6 +714,11 @@ def gaps_of(results):
                          "gap_db": d["score"]["psnr_db"] - best["score"]["psnr_db"],
                          "best_fovea_id": best_fovea["id"],
                          "gap_to_best_fovea_db": d["score"]["psnr_db"] - best_fovea["score"]["psnr_db"]})
+            est = ok.get("fovea:auto-est")
+            if est:
+                rows[-1]["estimated_gap_db"] = est["score"]["psnr_db"] - best["score"]["psnr_db"]
+                rows[-1]["estimated_thickness_mm"] = est.get("auto_thickness_mm")
+                rows[-1]["default_thickness_mm"] = d.get("auto_thickness_mm")
     return rows
 
 
@@ -679,7 +726,7 @@ def gaps_of(results):
 # Charts
 
 STYLE = {
-    "fovea:freq": ("*", "tab:red"), "fovea:freq-none": ("P", "tab:purple"), "fovea:cubic": ("o", "tab:blue"),
+    "fovea:auto": ("*", "tab:red"), "fovea:auto-est": ("X", "darkred"), "fovea:freq": ("d", "salmon"), "fovea:freq-none": ("P", "tab:purple"), "fovea:cubic": ("o", "tab:blue"),
     "fovea:linear": ("v", "tab:cyan"), "fovea:lanczos": ("D", "tab:green"), "fovea:bspline3": ("s", "navy"),
     "fovea:nearest": ("x", "grey"), "sitk:linear": ("^", "tab:orange"), "sitk:bspline": ("<", "tab:brown"),
     "sitk:lanczos": (">", "goldenrod"), "scipy:bspline3": ("h", "tab:pink"),
@@ -772,7 +819,7 @@ def chart_gaps(results, path, smoke):
         ax.grid(True, axis="y", alpha=0.3)
     axes[0][0].set_ylabel("fovea default - best other method, dB")
     axes[0][0].legend(fontsize=8)
-    fig.suptitle("R6: PSNR of fovea's default (freq, --window auto) minus the best fixed method of the same row"
+    fig.suptitle("R6: PSNR of fovea's default (--method auto) minus the best fixed method of the same row"
                  + (" [smoke]" if smoke else ""), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=95)
@@ -782,6 +829,14 @@ def chart_gaps(results, path, smoke):
 
 # ---------------------------------------------------------------------------------------------------
 # Markdown (generated from the JSON)
+
+
+def fmt_mm(v):
+    return "-" if v is None else f"{v:.2f}"
+
+
+def fmt_db(v):
+    return "-" if v is None else f"{v:+.2f}"
 
 
 def fmt_t(t):
@@ -850,6 +905,63 @@ def time_table(vol, smoke):
     return "\n".join(L)
 
 
+def rotate_rows(results):
+    """Issue 17 item 5: rotate-scaled onto the original (finer) grid with an identity transform, its default
+    against the best fixed method of the row (rotate-scaled's own fixed methods included)."""
+    L = []
+    for vid, v in results["volumes"].items():
+        for c in v.get("cases", []):
+            by = {e["id"]: e["score"]["psnr_db"] for e in c["results"] if e.get("score")}
+            if "fovea:rotate-auto" not in by:
+                continue
+            fixed = {i: p for i, p in by.items() if i not in ADAPTIVE_IDS or i in ("fovea:rotate-freq", "fovea:rotate-bspline3")}
+            best = max(fixed, key=fixed.get)
+            gap = by["fovea:rotate-auto"] - fixed[best]
+            gs = f"**{gap:+.2f}**" if gap < GAP_TARGET_DB else f"{gap:+.2f}"
+            L.append(f"| {vid} | {c['model']} | {c['k']} | {by['fovea:rotate-auto']:.2f} | "
+                     f"{by.get('fovea:rotate-freq', float('nan')):.2f} | {by.get('fovea:rotate-bspline3', float('nan')):.2f} | "
+                     f"{method_info(best)['label']} | {fixed[best]:.2f} | {gs} |")
+    if not L:
+        return []
+    return ["## rotate-scaled onto the finer grid (registration resampling)", "",
+            "The same kept files resampled by `rotate-scaled KEPT -o OUT --reference ORIGINAL` (an identity transform: "
+            "the thick- or point-sampled moving image onto the thin-slice fixed grid), with its default (`--method "
+            "auto`, the spectrum-matched filter on the first pass along the magnified axis, docs/methods.md 4.2) and "
+            "two fixed methods. *default - best*: against the best fixed method of the row, rotate-scaled's and "
+            "resample-iso's and the peers'.", "",
+            "| volume | model | k | rotate default PSNR dB | rotate freq | rotate bspline3 | best fixed method | its PSNR dB | "
+            "**default - best, dB** |", "|---|---|---|---|---|---|---|---|---|"] + L + [""]
+
+
+def held_out_lines(results):
+    """Issue 17's check on the volumes that are not in the repository, k = 2, 3, 4, 6: the default against the best
+    SimpleITK interpolator, and its median gain over SimpleITK's B-spline."""
+    gaps, gains = [], []
+    for vid, v in results["volumes"].items():
+        if next((x for x in VOLUMES if x["id"] == vid), {}).get("source", {}).get("registry") == "repository":
+            continue
+        for c in v.get("cases", []):
+            if c["k"] not in (2, 3, 4, 6):
+                continue
+            by = {e["id"]: e["score"]["psnr_db"] for e in c["results"] if e.get("score")}
+            sitk = {i: p for i, p in by.items() if i.startswith("sitk:")}
+            if DEFAULT_ID not in by or not sitk:
+                continue
+            gaps.append((by[DEFAULT_ID] - max(sitk.values()), f"{vid} {c['model']} k={c['k']}"))
+            if "sitk:bspline" in sitk:
+                gains.append(by[DEFAULT_ID] - sitk["sitk:bspline"])
+    if not gaps:
+        return []
+    below = [name for g, name in gaps if g < GAP_TARGET_DB]
+    lines = [f"- Volumes not in the repository, k = 2, 3, 4, 6 ({len(gaps)} rows): the default minus the best SimpleITK "
+             f"interpolator {min(g for g, _ in gaps):+.2f} to {max(g for g, _ in gaps):+.2f} dB; below "
+             f"{GAP_TARGET_DB} dB in {len(below)} rows" + (f" ({', '.join(below)})" if below else "") + "."]
+    if gains:
+        lines.append(f"- The same rows against SimpleITK's B-spline: median {statistics.median(gains):+.2f} dB "
+                     f"(from {min(gains):+.2f} to {max(gains):+.2f}).")
+    return lines
+
+
 def observations(results):
     out = []
     gaps = results.get("gaps", [])
@@ -880,11 +992,12 @@ def observations(results):
                      for by in [{e["id"]: e for e in c["results"] if e.get("score")}]
                      if "fovea:freq" in by and "fovea:freq-none" in by
                      and by["fovea:freq-none"]["score"]["psnr_db"] < by["fovea:freq"]["score"]["psnr_db"]]
-            out.append(f"- `--window none` against the default (Welch at every k here, the magnification being k >= 2): "
+            out.append(f"- `--window none` against freq's window default (Welch at every k here, the magnification being k >= 2): "
                        f"{min(none_rows):+.2f} to {max(none_rows):+.2f} dB (median {statistics.median(none_rows):+.2f})"
                        + (f"; below the default in {len(worse)} rows ({', '.join(worse)})"
                           + (", all of them point rows" if worse and all(" point " in w for w in worse) else "")
                           + ": there the Welch taper's smoothing gains more than it loses." if worse else "."))
+        out.extend(held_out_lines(results))
     kept_bad = []
     for vid, v in results["volumes"].items():
         for c in v.get("cases", []):
@@ -943,18 +1056,24 @@ def write_markdown(results, path, out_dir):
           f"[`{os.path.join(rel_dir, 'realscan_results.json')}`]({os.path.join(rel_dir, 'realscan_results.json')}).", ""]
     gaps = results.get("gaps", [])
     L += ["## The gap to close: fovea's default minus the best fixed method", "",
-          f"PSNR of `resample-iso --method freq` with its defaults (mirror boundary, `--window auto`, which is Welch at "
-          f"every k here) minus the best PSNR of any other method of the same row (fovea's other methods and the peers). "
-          f"**The target is >= {GAP_TARGET_DB} dB in every row**; rows below it are in bold.", "",
+          f"PSNR of `resample-iso` with no method options (`--method auto`: the spectrum-matched filter, "
+          f"docs/methods.md 4.2; the slice thickness from the kept file's header where it has one, the thick rows here, "
+          f"else estimated) minus the best PSNR of any fixed method of the same row (fovea's fixed methods and the "
+          f"peers). **The target is >= {GAP_TARGET_DB} dB in every row**; rows below it are in bold. *estimated*: "
+          f"`--slice-thickness estimate` (the header ignored), minus the same best; the thickness each used.", "",
           f"![default minus best]({os.path.join(rel_dir, 'realscan_gap.png')})", "",
           "| volume | model | k | default PSNR dB | best other method | its PSNR dB | **default - best, dB** | "
-          "best fovea method | default - best fovea, dB |", "|---|---|---|---|---|---|---|---|---|"]
+          "best fovea method | default - best fovea, dB | default thickness mm | estimated - best, dB | "
+          "estimated thickness mm |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for g in gaps:
         gs = f"**{g['gap_db']:+.2f}**" if g["gap_db"] < GAP_TARGET_DB else f"{g['gap_db']:+.2f}"
         L.append(f"| {g['volume']} | {g['model']} | {g['k']} | {g['default_psnr_db']:.2f} | "
                  f"{method_info(g['best_id'])['label']} | {g['best_psnr_db']:.2f} | {gs} | "
-                 f"{method_info(g['best_fovea_id'])['label']} | {g['gap_to_best_fovea_db']:+.2f} |")
+                 f"{method_info(g['best_fovea_id'])['label']} | {g['gap_to_best_fovea_db']:+.2f} | "
+                 f"{fmt_mm(g.get('default_thickness_mm'))} | {fmt_db(g.get('estimated_gap_db'))} | "
+                 f"{fmt_mm(g.get('estimated_thickness_mm'))} |")
     L += ["", observations(results), ""]
+    L += rotate_rows(results)
     L += ["## Protocol", "",
           "- Each volume's slice axis is the axis with the largest spacing (the last axis where they are equal). It keeps "
           "slices 0, k, 2k, ... (k = " + ", ".join(map(str, results["settings"]["ks"])) + "), written as an uncompressed "
@@ -964,7 +1083,9 @@ def write_markdown(results, path, out_dir):
           "- **point**: the kept slices are the original slices (in the original's pixel type); the dropped slices are "
           "scored. **thick**: kept slice c is the average of slices c-h..c+h (k odd: h = (k-1)/2, weights 1/k; k even: "
           "h = k/2, weights 1/k and 1/(2k) on the two end slices), float32, as a thick-slice reconstruction of slab "
-          "width k*s; every slice is scored. At the ends of the volume the average is truncated and renormalised.",
+          "width k*s; every slice is scored. At the ends of the volume the average is truncated and renormalised. "
+          "The thick files record that slab width in the NRRD `thicknesses` field, as a thick-slice series records its "
+          "slice thickness (DICOM SliceThickness); the point files record none (their profile is estimated).",
           "- Scored slices: from slice k (the second kept slice) to the last kept slice but one: one coarse gap at each "
           "end, and any slice past the last kept one, is left out.",
           "- **PSNR** = 20 log10(peak / RMSE) with peak = max - min of the original volume (after the crop below); "
@@ -1067,7 +1188,7 @@ def versions(args):
     v = {"SimpleITK": SimpleITK.Version.VersionString(), "ITK (in SimpleITK)": SimpleITK.Version.ITKVersionString(),
          "scipy": scipy.__version__, "numpy": numpy.__version__, "matplotlib": matplotlib.__version__,
          "pynrrd": getattr(nrrd, "__version__", "?")}
-    v.update(benchlib.fovea_versions(args.bin, ["resample-iso"]))
+    v.update(benchlib.fovea_versions(args.bin, ["resample-iso", "rotate-scaled"]))
     return v
 
 
