@@ -28,7 +28,7 @@ grep -q 'broken.nrrd' summary.json && grep -q 'truncated.nrrd' summary.json || f
 [ ! -e out/broken_iso.nrrd ] && [ ! -e out/truncated_iso.nrrd ] || fail "a failed input left an output"
 [ -z "$(find out -name '.fovea-tmp*' -o -name '*.tmp*')" ] || fail "temporary files left behind"
 # A worker's result equals the tool run alone.
-"$bin/resample-iso" in/chest.mha --method freq --type int16 --compress --plan estimate --quiet -o alone.nrrd
+"$bin/resample-iso" in/chest.mha --method auto --type int16 --compress --plan estimate --quiet -o alone.nrrd
 "$compare" out/chest_iso.nrrd alone.nrrd --rtol 1e-6 --atol 1e-6 --ignore-metadata || fail "batch output differs from the tool alone"
 # Provenance in the NRRD header.
 for key in fovea_version fovea_pipeline_spec_hash fovea_pipeline_steps; do

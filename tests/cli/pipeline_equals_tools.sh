@@ -18,7 +18,7 @@ case $pipeline in
   slice-interpolation)
     in=$data/ct_chest_ctchest4.nrrd
     run --input "$in" --set iso.clamp=true
-    "$bin/resample-iso" "$in" --method freq --clamp --type int16 --compress --plan estimate --quiet -o tools/ct_chest_ctchest4_iso.nrrd
+    "$bin/resample-iso" "$in" --method auto --clamp --type int16 --compress --plan estimate --quiet -o tools/ct_chest_ctchest4_iso.nrrd
     same_volume pipeline/ct_chest_ctchest4_iso.nrrd tools/ct_chest_ctchest4_iso.nrrd
     ;;
   xray-preview)
@@ -63,7 +63,7 @@ case $pipeline in
   registration-resampling)
     in=$data/mr_epi_oblique_aniso_vox.nrrd ref=$data/mr_brain_pd_oblique_series.nrrd tfm=$specs/data/example-rigid.tfm
     run --input "$in" --set vars.transform="$tfm" --set vars.reference="$ref"
-    "$bin/rotate-scaled" "$in" --transform "$tfm" --reference "$ref" --method freq --plan estimate --quiet -o tools/registered.nrrd
+    "$bin/rotate-scaled" "$in" --transform "$tfm" --reference "$ref" --method auto --plan estimate --quiet -o tools/registered.nrrd
     "$bin/fovea-check-image" tools/registered.nrrd --reference "$ref" --mode checkerboard --quiet -o tools/check.png
     same_volume pipeline/mr_epi_oblique_aniso_vox_registered.nrrd tools/registered.nrrd
     same_bytes pipeline/mr_epi_oblique_aniso_vox_check.png tools/check.png
