@@ -195,6 +195,10 @@ fovea_expect_failure(resample-two-grid-options 2 "give at most one of spacing, f
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 --factor 2)
 fovea_expect_failure(resample-forced-fftw-on-odd-grid 2 "--fft fftw: the output grid .* is not an FFT grid"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --factor 1.37 --fft fftw)
+fovea_expect_failure(resample-window-needs-freq 2 "--window applies to --method freq \\(add --method freq\\)"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --factor 1,1,2 --window none)
+fovea_expect_failure(resample-bad-slice-thickness 2 "--slice-thickness: 'thin' is not auto, estimate or a thickness in mm >= 0"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --factor 1,1,2 --slice-thickness thin)
 fovea_expect_failure(resample-like-rotated 2 "direction differs from the input's"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --like ${PD})
 fovea_expect_failure(unknown-option 2 "^fovea-volume-convert: .*--speling.*\\(see --help\\)$"

@@ -136,7 +136,8 @@ Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& i
     if (!frequency && (opt.boundary != "mirror" || opt.window != "auto" || opt.fft != "auto"))
         ctx.warn("--boundary, --window and --fft apply to --method freq and auto only; spatial kernels use a mirror boundary");
     if (opt.method == "auto" && opt.window != "auto")
-        throw UsageError("--window applies to --method freq; --method auto chooses its filter from the scan");
+        throw UsageError("--window applies to --method freq (add --method freq); --method auto, the default, chooses its "
+                         "filter from the scan");
     if (opt.method != "auto" && opt.slice_thickness != "auto")
         ctx.warn("--slice-thickness applies to --method auto only");
     apply_nan_policy(ctx, input, input_name, opt.nan);

@@ -452,7 +452,8 @@ class Bench:
         if proc.returncode != 0 or rep is None or rep.get("status") != "ok":
             return {"ok": False, "returncode": proc.returncode, "stderr": proc.stderr.strip()[-2000:], "wall": wall}
         stages = {s["stage"]: s["seconds"] for s in rep["stages"]}
-        return {"ok": True, "wall": wall, "stages": stages, "resample": stages.get("resample"),
+        # auto's analysis is part of its resampling call
+        return {"ok": True, "wall": wall, "stages": stages, "resample": stages.get("resample", 0.0) + stages.get("analyse", 0.0),
                 "peak_rss_mib": rep.get("peak_rss_mib"), "report": rep, "stderr": proc.stderr.strip()}
 
     def run_fovea(self, case_id, variant, input_path, grid_args):
@@ -556,7 +557,7 @@ class Bench:
         wisdom = os.path.join(self.work, f"{case_id}-paired.wisdom")
         if os.path.exists(wisdom):
             os.remove(wisdom)
-        command = [self.tool("resample-iso"), input_path, "-o", out, *grid_args, "--method", "freq", "--threads",
+        command = [self.tool("resample-iso"), input_path, "-o", out, *grid_args, "--threads",
                    str(THREADS), "--report", report]
         spec = {"kind": "sitk-paired", "input": input_path, "reference": reference, "command": command,
                 "report": report, "wisdom": wisdom, "threads": THREADS, "pairs": self.runs * 2 + 1,
@@ -569,7 +570,7 @@ class Bench:
             self.failures.append(f"paired check: {err}")
             return {"failed": {"stderr": err}}
         pairs = res["pairs"]
-        return {"what": "fovea freq (defaults) and SimpleITK linear alternately, same input and grid",
+        return {"what": "fovea's default (auto) and SimpleITK linear alternately, same input and grid",
                 "pairs": pairs, "ratio": stats([p["ratio"] for p in pairs]),
                 "fovea": stats([p["fovea"] for p in pairs]), "sitk_linear": stats([p["sitk_linear"] for p in pairs])}
 
@@ -683,7 +684,8 @@ def fovea_variants(case_id):
                {"id": "lanczos", "label": "lanczos r=3", "args": ["--method", "lanczos"]},
                {"id": "lanczos-r5", "label": "lanczos r=5", "args": ["--method", "lanczos", "--radius", "5"]},
                {"id": "bspline3", "label": "bspline3", "args": ["--method", "bspline3"]}]
-    defaults = {"id": "freq", "label": "freq (defaults)", "args": ["--method", "freq"]}
+    defaults = {"id": "freq", "label": "freq (its window default)", "args": ["--method", "freq"]}
+    auto = {"id": "auto", "label": "auto (the default)", "args": []}
 
     def freq(boundary, window):
         w = "no window" if window == "none" else window
@@ -691,14 +693,14 @@ def fovea_variants(case_id):
                 "args": ["--method", "freq", "--boundary", boundary, "--window", window]}
 
     if case_id == "R1a":
-        return [freq("periodic", "none"), defaults] + spatial
+        return [auto, freq("periodic", "none"), defaults] + spatial
     if case_id == "R1b":
-        return [defaults] + [freq(b, "none") for b in ("mirror", "periodic", "bridge", "window")] + spatial
+        return [auto, defaults] + [freq(b, "none") for b in ("mirror", "periodic", "bridge", "window")] + spatial
     if case_id == "R2":  # magnification 1.85 < 2: window auto = none, so the defaults are mirror, no window
-        return [defaults] + [freq(b, "none") for b in ("periodic", "bridge", "window")] + spatial
+        return [auto, defaults] + [freq(b, "none") for b in ("periodic", "bridge", "window")] + spatial
     if case_id == "R5":
-        return [defaults, {"id": "freq-measure", "label": "freq (defaults, --plan measure)",
-                           "args": ["--method", "freq", "--plan", "measure"]}, freq("mirror", "none")] + spatial
+        return [auto, defaults, {"id": "freq-measure", "label": "freq (window default, --plan measure)",
+                                 "args": ["--method", "freq", "--plan", "measure"]}, freq("mirror", "none")] + spatial
     raise KeyError(case_id)
 
 
@@ -1182,7 +1184,7 @@ def observations(case, smoke):
     if d and d.get("error") and plain and plain.get("error"):
         windows = {a.get("window") for a in d.get("axes") or []}
         if "welch" in windows:
-            out.append(f"- freq (defaults) used the Welch spectral window (`--window auto` picks it above "
+            out.append(f"- freq (its window default) used the Welch spectral window (`--window auto` picks it above "
                        f"magnification 2); its rel. RMS error is {fmt_e(d['error']['rel_rms'])} against "
                        f"{fmt_e(plain['error']['rel_rms'])} for {plain['label']} (interior "
                        f"{fmt_e(d['error']['interior_rel_rms'])} vs {fmt_e(plain['error']['interior_rel_rms'])}): on "
@@ -1273,11 +1275,11 @@ def headline_checks(results):
         best = floor_summary(r5.get("floors", {}))
         pr = r5.get("paired")
         if pr and pr.get("ratio"):
-            checks["R5 freq no slower than SimpleITK linear, paired runs"] = {
+            checks["R5 default (auto) no slower than SimpleITK linear, paired runs"] = {
                 "answer": pr["ratio"]["median"] <= 1.0, "median_ratio": pr["ratio"]["median"],
                 "ratio_min": pr["ratio"]["min"], "ratio_max": pr["ratio"]["max"], "pairs": pr["ratio"]["n"],
                 "fovea_median_s": pr["fovea"]["median"], "sitk_linear_median_s": pr["sitk_linear"]["median"]}
-        for key, f in (("freq", freq), ("freq_measure", freq_m)):
+        for key, f in (("auto", by_id(r5, "fovea:auto")), ("freq", freq), ("freq_measure", freq_m)):
             if f and lin:
                 checks[f"R5 {key} no slower than SimpleITK linear"] = {
                     "answer": f["time"]["median"] <= lin["time"]["median"],
@@ -1430,16 +1432,17 @@ def write_markdown(results, path, out_dir):
         pr = case.get("paired")
         if pr and pr.get("ratio"):
             oc = pr.get("other_cpu")
-            L.append(f"Paired runs ({pr['ratio']['n']} pairs after a warm-up pair): fovea freq (defaults) and "
+            L.append(f"Paired runs ({pr['ratio']['n']} pairs after a warm-up pair): fovea's default (auto: analysis, "
+                     "then its filter or, where the model check fails, sinc) and "
                      "SimpleITK linear one after the other in each pair, so that both see the same machine. "
                      f"fovea time / SimpleITK time: median {pr['ratio']['median']:.2f} (range "
                      f"{pr['ratio']['min']:.2f}-{pr['ratio']['max']:.2f}); fovea median "
                      f"{fmt_t(pr['fovea']['median'])} s, SimpleITK linear median {fmt_t(pr['sitk_linear']['median'])} s"
                      + (f"; other load {100 * oc['foreign_share']:.0f}%" if oc else "") + ".")
             L.append("")
-        fo = by_id(case, "fovea:freq") or by_id(case, "fovea:freq-periodic-none")
+        fo = by_id(case, "fovea:auto") or by_id(case, "fovea:freq")
         if fo and fo.get("stages"):
-            L.append("fovea freq (defaults) report stages, median s: " +
+            L.append(f"fovea {fo['label']} report stages, median s: " +
                      ", ".join(f"{k} {fmt_t(val)}" for k, val in fo["stages"].items()) +
                      f"; axes: {json.dumps(fo.get('axes'))}.")
             L.append("")

@@ -291,7 +291,7 @@ def mode_wraparound(run, cfg):
             row = {"ramp_in_base_steps": ramp, "jump": jump, "boundaries": {}}
             for boundary in ("periodic", "mirror", "bridge", "window"):
                 out = run.path("wrap_out.nrrd")
-                r = run.run("resample-iso", [path, "-o", out, "--factor", f"{cfg['wrap_factor']:g},1,1", "--window",
+                r = run.run("resample-iso", [path, "-o", out, "--factor", f"{cfg['wrap_factor']:g},1,1", "--method", "freq", "--window",
                                              "none", "--boundary", boundary])
                 y3, _, pos = read_volume(out)
                 t = pos[0]
@@ -316,7 +316,7 @@ def mode_wraparound(run, cfg):
                            "plus a ramp of +-R base steps end to end (R swept): smooth, non-periodic, with a growing "
                            "end-to-end jump J (libresample's end_to_end_jump: RMS over beams of last - first, over "
                            "the RMS neighbour step; the tool's own value from its --report is kept beside it). "
-                           f"resample-iso --factor {cfg['wrap_factor']:g},1,1 --window none --boundary B. Errors vs the "
+                           f"resample-iso --factor {cfg['wrap_factor']:g},1,1 --method freq --window none --boundary B. Errors vs the "
                            f"analytic beams: RMS over the edge region (output samples within {EDGE_SAMPLES} input "
                            "samples of an end) and the interior, both over the RMS of the base signal (R = 0; one "
                            "scale for the whole sweep); max edge error in "
@@ -485,7 +485,7 @@ def mode_chirpz(run, cfg):
         outputs = {}
         for rid, fft, factor, boundary in CHIRPZ_RUNS:
             out = run.path("chirpz_out.nrrd")
-            r = run.run("resample-iso", [path, "-o", out, "--factor", f"{factor:g},1,1", "--fft", fft, "--boundary",
+            r = run.run("resample-iso", [path, "-o", out, "--factor", f"{factor:g},1,1", "--method", "freq", "--fft", fft, "--boundary",
                                          boundary, "--window", "none"])
             y3, _, pos = read_volume(out)
             t = pos[0]
