@@ -268,7 +268,8 @@ def paired_worker(spec):
         subprocess.run(["/bin/sh", "-c", '"$@"; exit $?', "sh", *spec["command"]], check=True, capture_output=True,
                        env=env)
         with open(spec["report"]) as f:
-            t_fovea = {st["stage"]: st["seconds"] for st in json.load(f)["stages"]}["resample"]
+            stages = {st["stage"]: st["seconds"] for st in json.load(f)["stages"]}
+            t_fovea = stages["resample"] + stages.get("analyse", 0.0)  # auto's analysis is part of its call
         if i > 0:
             pairs.append({"sitk_linear": t_sitk, "fovea": t_fovea, "ratio": t_fovea / t_sitk})
     with open(spec["result"], "w") as f:
