@@ -32,7 +32,9 @@ TEST_CASE("stability zones: the tools warn at the thresholds the stability map m
     const auto pads = zone("fvr.low_pad").at("by_interp");
     CHECK(pads.at("linear").get<double>() == stability::fvr_min_pad_linear);
     CHECK(pads.at("cubic").get<double>() == stability::fvr_min_pad_cubic);
-    CHECK(pads.at("bspline3").get<double>() == stability::fvr_min_pad_bspline3);
+    // No zone for bspline3 in the measured pads: the constant is 0 (never warns).
+    if (pads.at("bspline3").is_null()) CHECK(stability::fvr_min_pad_bspline3 == 0.0);
+    else CHECK(pads.at("bspline3").get<double>() == stability::fvr_min_pad_bspline3);
     CHECK(zone("fvr.linear_low_pad").at("threshold").get<double>() == stability::fvr_min_pad_linear);
     CHECK(zone("resample.short_axis").at("threshold").get<std::size_t>() == stability::freq_min_axis_samples);
     CHECK(zone("resample.extreme_ratio").at("threshold").get<double>() == stability::spatial_max_minification);

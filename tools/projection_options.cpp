@@ -161,7 +161,7 @@ std::shared_ptr<const VolumeSpectrum> volume_spectrum(ToolContext& ctx, const Vo
         char text[320];
         std::snprintf(text, sizeof text,
                       "--interp %s with --pad %.3g (under %.2g): aliasing makes the projection over 2x less accurate "
-                      "than --interp bspline3 --pad 0.2 (docs/stability.md)%s",
+                      "than the defaults, --interp bspline3 --pad 0.5 (docs/stability.md)%s",
                       opt.interp.c_str(), opt.pad, limit, opt.interp == "linear" ? "; or use --pad 1" : "");
         ctx.warn(text);
     }

@@ -50,7 +50,7 @@ WRAP_ABSOLUTE = 0.1  # periodic's edge-region RMS error over the base signal's R
 WRAP_RATIO = 2.0  # alternative rule: periodic's edge-region RMS error over mirror's (periodic is worse than mirror
                   # by that on almost any non-periodic data, so this rule would warn on nearly every image)
 FVR_DEFAULT_RATIO = 2.0  # an interpolation's error over the error of fvr-project's defaults on the same volume
-FVR_DEFAULT = ("bspline3", 0.2)  # fvr-project's defaults (its --help)
+FVR_DEFAULT = ("bspline3", 0.5)  # fvr-project's defaults (its --help; --premultiply auto)
 FVR_PAD_RATIO = 1.5  # alternative rule: an interpolation's error over its own error at the largest measured pad (1.0)
 CHIRPZ_LIMIT = 1e-5  # relative RMS error (float32 data carry ~6e-8; 1e-5 = clearly worse than float rounding)
 ROTATE_RATIO = 2.0  # error near 180 degrees over the worst error away from it
@@ -824,7 +824,7 @@ def zone_wrap(m):
 
 def fvr_thresholds(m, interp, rule):
     """Per size: the pad below which `interp`'s mean error exceeds the rule's limit. rule "default": FVR_DEFAULT_RATIO x
-    the error of fvr-project's defaults (bspline3, pad 0.2) on the same volume; rule "own": FVR_PAD_RATIO x the same
+    the error of fvr-project's defaults (bspline3, pad 0.5) on the same volume; rule "own": FVR_PAD_RATIO x the same
     interpolation's error at the largest measured pad. The crossing is interpolated (linear in pad, log-linear in
     error) between the largest pad above the limit and the next one."""
     out = []
@@ -880,7 +880,7 @@ def zone_fvr(m):
                   "alternative": {"criterion": alt_crit, "threshold": fvr_overall(alt["linear"]),
                                   "evidence": fvr_evidence("linear", alt["linear"])} if "linear" in alt else None,
                   "warning": (f"--interp linear with --pad under {t:g}: aliasing makes the projection over "
-                              f"{FVR_DEFAULT_RATIO:g}x less accurate than the defaults (--interp bspline3 --pad 0.2, "
+                              f"{FVR_DEFAULT_RATIO:g}x less accurate than the defaults (--interp bspline3 --pad 0.5, "
                               "same cost per view); use them, or --pad 1") if t is not None else None})
     per = {i: fvr_overall(primary[i]) for i in interps}
     # The pad below which every interpolation is in its zone (None when some interpolation never is).
@@ -895,7 +895,7 @@ def zone_fvr(m):
                   "alternative": {"criterion": alt_crit, "by_interp": {i: fvr_overall(alt[i]) for i in interps},
                                   "evidence": "; ".join(fvr_evidence(i, alt[i]) for i in interps if i != "linear")},
                   "warning": (f"--interp I with --pad P under L (I's measured limit): aliasing makes the projection over "
-                              f"{FVR_DEFAULT_RATIO:g}x less accurate than the defaults (--interp bspline3 --pad 0.2)")
+                              f"{FVR_DEFAULT_RATIO:g}x less accurate than the defaults (--interp bspline3 --pad 0.5)")
                   if any(v is not None for k, v in per.items() if k != "linear") else None})
     return zones
 
@@ -1455,7 +1455,7 @@ def config(smoke):
     if smoke:
         return {"gibbs_length": 32, "gibbs_factors": [2.0], "wrap_lengths": [32], "wrap_beams": 4, "wrap_factor": 2.0,
                 "wrap_ramps": [0.0, 2.0, 8.0, 32.0], "fvr_sizes": [24], "fvr_interps": ["linear", "cubic", "bspline3"],
-                "fvr_pads": [0.0, 0.2, 1.0], "chirpz_lengths": [8, 64, 512], "chirpz_beams": 2, "rot_size": 24,
+                "fvr_pads": [0.0, 0.2, 0.5, 1.0], "chirpz_lengths": [8, 64, 512], "chirpz_beams": 2, "rot_size": 24,
                 "rot_methods": ["freq", "linear"], "rot_angles": [45.0, 150.0, 179.0, 180.0], "rot3_size": 0,
                 "rot3_angles": [], "extreme_length": 100, "extreme_beams": 2, "extreme_factors": [0.1, 0.5, 20.0],
                 "short_lengths": [1, 2, 3], "int16_heights": [30000, 32767]}

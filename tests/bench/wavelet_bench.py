@@ -57,6 +57,8 @@ def main():
         cache = work / f"head{n}.spec"
         if not volume.exists():
             run([f"{args.bin}/fovea-phantom", "head", "--size", str(n), "--supersample", "2", "-o", str(volume)])
+        if cache.exists():
+            cache.unlink()  # a previous run's cache may hold other defaults' spectrum (the tools refuse it)
         common = ["--direction", "1,2,3", "--threads", "2", "--spectrum-cache", str(cache), "--quiet"]
         for wavelet in ("haar", "bspline2"):
             plain, first, full, per_level = [], [], [], None

@@ -17,11 +17,11 @@ namespace fovea::stability {
 inline constexpr double periodic_jump = 1.3;
 
 // fvr.low_pad (by_interp): --pad below these makes the projection over 2x less
-// accurate than bspline3 at pad 0.2 (the defaults when docs/stability.md measured the zones;
-// the defaults are pad 0.5 since issue 18), by aliasing.
-inline constexpr double fvr_min_pad_linear = 0.85;
-inline constexpr double fvr_min_pad_cubic = 0.2;
-inline constexpr double fvr_min_pad_bspline3 = 0.05;
+// accurate than the defaults (bspline3, pad 0.5, --premultiply auto), by aliasing.
+// bspline3 has no such zone at the measured pads (0 to 1): 0 never warns.
+inline constexpr double fvr_min_pad_linear = 0.45;
+inline constexpr double fvr_min_pad_cubic = 0.1;
+inline constexpr double fvr_min_pad_bspline3 = 0.0;
 
 inline double fvr_min_pad(std::string_view interp) {
     if (interp == "linear") return fvr_min_pad_linear;
