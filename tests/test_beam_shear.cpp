@@ -14,17 +14,6 @@
 #include "tests/rotation_object.hpp"
 
 using namespace fovea;
-
-namespace {
-
-AffineResampleOptions affine_options(AffineMethod method, float fill) {
-    AffineResampleOptions o;
-    o.method = method;
-    o.fill = fill;
-    return o;
-}
-
-}  // namespace
 using fovea::testing::WindowedCosines;
 
 namespace {
@@ -234,7 +223,7 @@ TEST_CASE("exact 90-degree rotations and flips are lossless index copies", "[rot
         const Volume out = resample_affine(v, bounding_grid(g, t, g.spacing), t, {}, plans, 2, &rep);
         REQUIRE(rep.factorization);
         CHECK(rep.factorization->passes.empty());
-        const Volume spatial = resample_affine(v, out.geometry, t, affine_options(AffineMethod::nearest, 0.0f), plans, 2);
+        const Volume spatial = resample_affine(v, out.geometry, t, AffineResampleOptions{AffineMethod::nearest, 0.0f, false, {}}, plans, 2);
         // Nearest at exact integer positions is the same index copy.
         CHECK(out.samples == spatial.samples);
     }
@@ -267,7 +256,7 @@ TEST_CASE("band-limited object: rotations about each axis and an oblique axis, w
         double freq_rms = 0.0, best_spatial = 1e300;
         for (AffineMethod m : all_methods) {
             AffineResampleReport rep;
-            const Volume out = resample_affine(input, out_grid, t, affine_options(m, 0.0f), plans, 2, &rep);
+            const Volume out = resample_affine(input, out_grid, t, AffineResampleOptions{m, 0.0f, false, {}}, plans, 2, &rep);
             const Errors e = errors_against(out, object, t);
             WARN(c.name << " " << affine_method_name(m) << ": rms " << e.rms << " max " << e.max
                         << (rep.factorization ? " order " + rep.factorization->order : std::string()));
@@ -305,8 +294,8 @@ std::vector<RoundTripRow> round_trip_sweep(int dimension) {
         const AffineTransform there = motion(axis_angle_rotation(axis, degrees), {1, 1, 1}, g.centre());
         const AffineTransform back = inverse(there);
         for (AffineMethod m : all_methods) {
-            const Volume rotated = resample_affine(input, g, there, affine_options(m, 0.0f), plans, 2);
-            const Volume returned = resample_affine(rotated, g, back, affine_options(m, 0.0f), plans, 2);
+            const Volume rotated = resample_affine(input, g, there, AffineResampleOptions{m, 0.0f, false, {}}, plans, 2);
+            const Volume returned = resample_affine(rotated, g, back, AffineResampleOptions{m, 0.0f, false, {}}, plans, 2);
             rows.push_back({dimension, double(degrees), m, volume_errors(returned, input, object.bound())});
         }
     }
@@ -377,7 +366,7 @@ TEST_CASE("band-limited object on an oblique anisotropic grid: physical-space ro
     out_grid.origin = g.centre() - Vec3{29.5, 29.5, 29.5};
     double freq_rms = 0.0, best_spatial = 1e300;
     for (AffineMethod m : all_methods) {
-        const Volume out = resample_affine(input, out_grid, t, affine_options(m, 0.0f), plans, 2);
+        const Volume out = resample_affine(input, out_grid, t, AffineResampleOptions{m, 0.0f, false, {}}, plans, 2);
         const Errors e = errors_against(out, object, t);
         WARN("oblique anisotropic " << affine_method_name(m) << ": rms " << e.rms << " max " << e.max);
         if (m == AffineMethod::freq) freq_rms = e.rms;

@@ -30,17 +30,6 @@
 #include "tools/volume_io/volume_io.hpp"
 
 using namespace fovea;
-
-namespace {
-
-AffineResampleOptions affine_options(AffineMethod method, float fill) {
-    AffineResampleOptions o;
-    o.method = method;
-    o.fill = fill;
-    return o;
-}
-
-}  // namespace
 namespace fs = std::filesystem;
 
 namespace {
@@ -265,7 +254,7 @@ TEST_CASE("linear resampling (rotate-scaled --method linear) agrees with ITK's R
         fixed.spacing = {1.0, 1.0, 1.0};
         fixed.origin = input.geometry.centre() - Vec3{22.0, 19.5, 18.5};
         for (const Geometry& grid : {bounding_grid(input.geometry, ours, input.geometry.spacing), fixed}) {
-            const Volume a = resample_affine(input, grid, ours, affine_options(AffineMethod::linear, fill), plans, 2);
+            const Volume a = resample_affine(input, grid, ours, AffineResampleOptions{AffineMethod::linear, fill, false, {}}, plans, 2);
             const Volume b = itk_resample_linear(input, grid, theirs, fill);
             const Comparison c = compare(a, b, max_abs(input), fill);
             // Both evaluate the same trilinear interpolant of the same samples in double and round to float:
@@ -329,7 +318,7 @@ TEST_CASE("oblique anisotropic MR volumes: identity reproduces them, a rigid rou
             INFO(affine_method_name(m));
             const AffineTransform identity{};
             const Volume same = resample_affine(input, bounding_grid(input.geometry, identity, input.geometry.spacing),
-                                                identity, affine_options(m, 0.0f), plans, 2);
+                                                identity, AffineResampleOptions{m, 0.0f, false, {}}, plans, 2);
             REQUIRE(same.geometry.size == input.geometry.size);
             for (int a = 0; a < 3; ++a) CHECK(same.geometry.origin[a] == Approx(input.geometry.origin[a]).margin(1e-9));
             double worst = 0.0;
@@ -356,8 +345,8 @@ TEST_CASE("oblique anisotropic MR volumes: a rigid transform and its inverse ret
         double previous = 0.0;
         for (AffineMethod m : {AffineMethod::freq, AffineMethod::bspline3, AffineMethod::cubic, AffineMethod::linear}) {
             const Volume moved = resample_affine(input, bounding_grid(input.geometry, rigid, input.geometry.spacing), rigid,
-                                                 affine_options(m, 0.0f), plans, 2);
-            const Volume back = resample_affine(moved, input.geometry, inverse(rigid), affine_options(m, 0.0f), plans, 2);
+                                                 AffineResampleOptions{m, 0.0f, false, {}}, plans, 2);
+            const Volume back = resample_affine(moved, input.geometry, inverse(rigid), AffineResampleOptions{m, 0.0f, false, {}}, plans, 2);
             const InteriorErrors e = interior_errors(back, input, 4);
             WARN(file << " " << affine_method_name(m) << ": round-trip RMS " << e.rms << " (neighbour differences RMS "
                       << e.neighbour_rms << ")");
