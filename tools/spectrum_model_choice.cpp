@@ -90,46 +90,35 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
             estimate = {{"width_samples", e.width}, {"candidates_samples", e.widths}, {"misfit", e.misfit}};
         }
         const double misfit = spectrum_misfit(own, spacing, step, width_mm / spacing, p);
+        // What every outcome past here reports; the checks and the filter add to it.
+        r = {{"slice_thickness_mm", width_mm}, {"slice_thickness_source", source}, {"misfit", misfit}};
+        if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
         if (!(misfit <= spectrum_model_misfit_limit)) {
-            r = {{"filter", "freq (sinc)"},
-                 {"why", "the spectrum measured along axes " + nlohmann::json(p.axes).dump() +
-                             " does not describe this axis (misfit " + two_digits(misfit) + ", limit " +
-                             two_digits(spectrum_model_misfit_limit) + ")"},
-                 {"slice_thickness_mm", width_mm},
-                 {"slice_thickness_source", source},
-                 {"misfit", misfit}};
-            if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
+            r["filter"] = "freq (sinc)";
+            r["why"] = "the spectrum measured along axes " + nlohmann::json(p.axes).dump() +
+                       " does not describe this axis (misfit " + two_digits(misfit) + ", limit " +
+                       two_digits(spectrum_model_misfit_limit) + ")";
             continue;
         }
         const double noise = 0.1 * p.noise_floor;
         const double low_band = spectrum_matched_low_band_minimum(spacing, step, width_mm / spacing, p, noise);
+        r["low_band_minimum"] = low_band;
         if (!(low_band >= spectrum_matched_low_band_limit)) {
-            r = {{"filter", "freq (sinc)"},
-                 {"why", "the filter would keep only " + two_digits(low_band) +
-                             " of the signal below half the Nyquist frequency (limit " +
-                             two_digits(spectrum_matched_low_band_limit) +
-                             "): the measured spectrum has gaps the object's does not"},
-                 {"slice_thickness_mm", width_mm},
-                 {"slice_thickness_source", source},
-                 {"misfit", misfit},
-                 {"low_band_minimum", low_band}};
-            if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
+            r["filter"] = "freq (sinc)";
+            r["why"] = "the filter would keep only " + two_digits(low_band) +
+                       " of the signal below half the Nyquist frequency (limit " +
+                       two_digits(spectrum_matched_low_band_limit) + "): the measured spectrum has gaps the object's does not";
             continue;
         }
         choice.models[a] = SpectrumModel{p, spacing, width_mm / spacing, noise};
         nlohmann::json response = nlohmann::json::object();
         for (double frac : {0.25, 0.5, 0.75, 1.0, 1.25, 1.5})
             response[two_digits(frac)] = spectrum_matched_response(0.5 * frac, spacing, step, width_mm / spacing, p, noise);
-        r = {{"filter", "spectrum-matched"},
-             {"spectrum_axes", p.axes},
-             {"spectrum_beams", p.beams},
-             {"slice_thickness_mm", width_mm},
-             {"slice_thickness_source", source},
-             {"misfit", misfit},
-             {"low_band_minimum", low_band},
-             {"noise", noise},
-             {"response_at_input_nyquist_fraction", response}};
-        if (!estimate.is_null()) r["slice_thickness_estimate"] = estimate;
+        r["filter"] = "spectrum-matched";
+        r["spectrum_axes"] = p.axes;
+        r["spectrum_beams"] = p.beams;
+        r["noise"] = noise;
+        r["response_at_input_nyquist_fraction"] = response;
     }
     return choice;
 }
