@@ -194,6 +194,22 @@ double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double st
     return std::max(0.0, sum_sq / count - mean * mean);
 }
 
+double predicted_relative_mse(const std::function<double(double)>& response, double spacing_mm, double step,
+                              double width, const PowerSpectrum& p) {
+    if (p.empty()) return std::numeric_limits<double>::quiet_NaN();
+    // On the spectrum's own bins, so the mean (spread over bins 0 and 1 by the Hann window) is summed as measured;
+    // f and -f together, bin 0 once.
+    const double band = 0.5 / step, df = p.step_per_mm * spacing_mm;
+    double error = 0.0, power = 0.0;
+    for (std::size_t i = 0; double(i) * df <= band + 1e-12; ++i) {
+        const double f = double(i) * df, weight = i == 0 ? 1.0 : 2.0;
+        const double s = p.at(f / spacing_mm), b = normalised_sinc(width * f), h = response(f);
+        error += weight * (s - 2.0 * h * b * s + h * h * aliased_power(f, spacing_mm, band, width, p));
+        power += weight * s;
+    }
+    return power > 0.0 ? std::max(0.0, error) / power : std::numeric_limits<double>::quiet_NaN();
+}
+
 ProfileEstimate estimate_slice_width(const AxisPeriodogram& axis, double spacing_mm, double step, const PowerSpectrum& p) {
     ProfileEstimate out;
     double best = std::numeric_limits<double>::infinity();

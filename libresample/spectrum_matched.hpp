@@ -11,6 +11,7 @@
 // and B = 1 (the sinc interpolator); past the input's Nyquist it weighs the
 // spectrum's images, as a spatial kernel does, and where B < 1 it undoes the
 // slice profile as far as the noise allows.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,15 @@ constexpr double spectrum_model_misfit_limit = 0.4;
 // measured spectrum has gaps (lines) that the model takes for the object's, and auto falls back to sinc below this.
 double spectrum_matched_low_band_minimum(double spacing_mm, double step, double width, const PowerSpectrum& p, double noise);
 constexpr double spectrum_matched_low_band_limit = 0.5;
+
+// The expected squared error, over all output positions, of reconstructing the model's samples (spectrum P, a box
+// profile `width` input samples wide, outputs `step` input samples apart) with a filter of response h(f) (f in
+// cycles per input sample, read up to the output's band), divided by the model's mean square (its mean included):
+//   integral over |f| <= band of [S - 2 h B S + h^2 sum_j S(f + j) B(f + j)^2] df / integral of S df,
+// S(f) = P(f / spacing) restricted to the band. It assumes stationary content, as the filter does; its square
+// root is the relative RMS error --report predicts for each candidate, which the real-scan benchmark checks.
+double predicted_relative_mse(const std::function<double(double)>& response, double spacing_mm, double step,
+                              double width, const PowerSpectrum& p);
 
 // The slice profile's width from the axis' own spectrum: the box width (in input samples, 0 to 1.5 in steps of
 // 0.05) of least spectrum_misfit. Deterministic.

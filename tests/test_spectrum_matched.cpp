@@ -227,3 +227,24 @@ TEST_CASE("the spectrum model is rejected where the in-plane spectrum does not d
     INFO("misfit " << misfit << ", low-band minimum " << low_band);
     CHECK((misfit > spectrum_model_misfit_limit || low_band < spectrum_matched_low_band_limit));
 }
+
+TEST_CASE("the predicted error is zero for sinc on band-limited point samples and a closed form for linear", "[resample][auto]") {
+    // Coarse spacing 4 mm magnified 4x (output band |f| <= 2 cycles per input sample); P flat inside the coarse
+    // Nyquist band (|f| <= 1/2) and zero outside, B = 1. sinc reconstructs exactly; linear, H = sinc^2, errs by
+    // (1 - H)^2 inside the band and by its images H^2 outside it (each image band holds one alias):
+    //   e = int_{|f|<1/2} (1 - sinc^2 f)^2 df + int_{1/2<|f|<2} sinc^4 f df, over a power of 1.
+    const PowerSpectrum p = flat_band(0.125, 0.5);
+    const double step = 0.25;
+    const auto sinc_response = [](double f) { return std::abs(f) < 0.5 ? 1.0 : std::abs(f) == 0.5 ? 0.5 : 0.0; };
+    CHECK(predicted_relative_mse(sinc_response, 4.0, step, 0.0, p) == Approx(0.0).margin(1e-3));
+    const auto linear = [](double f) { return normalised_sinc(f) * normalised_sinc(f); };
+    double expected = 0.0;
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) {  // midpoint rule over 0 < f < 2, doubled for -f
+        const double f = 2.0 * (i + 0.5) / n, h = linear(f);
+        expected += 2.0 * (2.0 / n) * (f < 0.5 ? (1.0 - h) * (1.0 - h) : h * h);
+    }
+    // The prediction sums on P's bins (1/1024 cycle per sample here); the band edge falls on a bin, whose value
+    // (an integrand of at most 1 on either side) counts in full: at most two bins' worth, 2/1024.
+    CHECK(predicted_relative_mse(linear, 4.0, step, 0.0, p) == Approx(expected).margin(2.0 / 1024.0));
+}

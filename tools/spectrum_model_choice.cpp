@@ -4,7 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
+#include <utility>
+#include <vector>
 
+#include "libresample/kernels.hpp"
 #include "tools/common/errors.hpp"
 
 namespace fovea {
@@ -38,6 +42,33 @@ std::optional<double> thickness_option(const std::string& text) {
     if (end == text.c_str() || *end != '\0' || !std::isfinite(t) || t < 0.0)
         throw UsageError("--slice-thickness: '" + text + "' is not auto, estimate or a thickness in mm >= 0");
     return t;
+}
+
+// What the model predicts for the filter and for the fixed methods a user would otherwise pick: the relative RMS
+// error over all output positions (predicted_relative_mse), so a report shows how much the choice is expected to
+// gain, and the real-scan benchmark can check the prediction.
+nlohmann::json predicted_scores(double spacing, double step, double width, const PowerSpectrum& p, double noise) {
+    constexpr double two_pi = 6.283185307179586;
+    const auto kernel_response = [](const char* spec) {
+        const Kernel k = parse_kernel(spec);
+        return [k](double f) {
+            const double r = kernel_spectrum(k, two_pi * f);
+            // An interpolating B-spline divides by its sampled basis, 2/3 + cos(2 pi f) / 3.
+            return k.needs_prefilter() ? r / ((2.0 + std::cos(two_pi * f)) / 3.0) : r;
+        };
+    };
+    const std::vector<std::pair<const char*, std::function<double(double)>>> candidates = {
+        {"spectrum-matched", [&](double f) { return spectrum_matched_response(f, spacing, step, width, p, noise); }},
+        {"freq --window none", [](double f) { return std::abs(f) < 0.5 ? 1.0 : std::abs(f) == 0.5 ? 0.5 : 0.0; }},
+        {"linear", kernel_response("linear")},
+        {"cubic", kernel_response("cubic")},
+        {"bspline3", kernel_response("bspline3")},
+        {"lanczos", kernel_response("lanczos")},
+    };
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& [name, response] : candidates)
+        out[name] = std::sqrt(predicted_relative_mse(response, spacing, step, width, p));
+    return out;
 }
 
 }  // namespace
@@ -113,7 +144,9 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
         choice.models[a] = SpectrumModel{p, spacing, width_mm / spacing, noise};
         nlohmann::json response = nlohmann::json::object();
         for (double frac : {0.25, 0.5, 0.75, 1.0, 1.25, 1.5})
-            response[two_digits(frac)] = spectrum_matched_response(0.5 * frac, spacing, step, width_mm / spacing, p, noise);
+            response[two_digits(frac)] =
+                spectrum_matched_response(0.5 * frac, spacing, step, width_mm / spacing, p, noise);
+        r["predicted_relative_rms"] = predicted_scores(spacing, step, width_mm / spacing, p, noise);
         r["filter"] = "spectrum-matched";
         r["spectrum_axes"] = p.axes;
         r["spectrum_beams"] = p.beams;

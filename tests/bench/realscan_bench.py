@@ -635,6 +635,14 @@ def score(out, ref, axis, scored, kept_idx, peak):
     rms_ref = float(np.sqrt(np.mean(r ** 2)))
     result = {"psnr_db": (20.0 * math.log10(peak / rmse)) if rmse > 0 else float("inf"),
               "rel_rms": rmse / rms_ref if rms_ref > 0 else None, "rmse": rmse, "max_abs": float(np.max(np.abs(err)))}
+    # Over every slice of the scored range, the kept ones included: what --method auto's predicted relative RMS
+    # (an average over all output positions) is compared with.
+    span = list(range(scored[0], scored[-1] + 1)) if scored else []
+    if kept_idx and span:
+        o_all, r_all = np.take(out, span, axis=ca), np.take(ref, span, axis=ca)
+        result["rel_rms_all"] = float(np.sqrt(np.mean((o_all - r_all) ** 2)) / np.sqrt(np.mean(r_all ** 2)))
+    else:
+        result["rel_rms_all"] = result["rel_rms"]
     if kept_idx:
         inner = [i for i in kept_idx if scored and scored[0] <= i <= scored[-1]] or kept_idx
         d = np.take(out, inner, axis=ca) - np.take(ref, inner, axis=ca)
@@ -763,7 +771,7 @@ def chart_volume(vid, vol, path, smoke):
                 clipped = floor is not None and y < floor  # nearest far below: drawn on the floor, value written
                 ax.errorbar([t["median"]], [max(y, floor) if clipped else y], xerr=[[t["median"] - t["min"]],
                             [t["max"] - t["median"]]], fmt=marker, color=colour,
-                            ms=11 if e["id"] == "fovea:freq" else 6, capsize=2, lw=0.8,
+                            ms=11 if e["id"] == DEFAULT_ID else 6, capsize=2, lw=0.8,
                             label=method_info(e["id"])["short"] if (r, col) == (0, 0) else None)
                 if clipped:
                     ax.annotate(f"{method_info(e['id'])['short']} {y:.1f} (below)", (t["median"], floor),
@@ -787,6 +795,122 @@ def chart_volume(vid, vol, path, smoke):
     fig.savefig(path, dpi=95)
     plt.close(fig)
     return path
+
+
+# --method auto's report predicts the relative RMS error of the filter and of fixed methods from its spectrum
+# model (docs/methods.md 4.2); the fovea rows that measure each.
+PREDICTED_IDS = {"spectrum-matched": "fovea:auto", "freq --window none": "fovea:freq-none", "linear": "fovea:linear",
+                 "cubic": "fovea:cubic", "bspline3": "fovea:bspline3", "lanczos": "fovea:lanczos"}
+
+
+def predictions_of(results):
+    """Per case where auto used its filter: each candidate's predicted and measured relative RMS (all slices)."""
+    rows = []
+    for vid, v in results["volumes"].items():
+        for c in v.get("cases", []):
+            by = {e["id"]: e for e in c["results"] if e.get("score")}
+            auto = by.get(DEFAULT_ID, {}).get("auto") or {}
+            chosen = next(iter(auto.values()), {}) if auto else {}
+            predicted = chosen.get("predicted_relative_rms")
+            if not predicted:
+                continue
+            for name, mid in PREDICTED_IDS.items():
+                if mid in by and predicted.get(name) is not None and by[mid]["score"].get("rel_rms_all"):
+                    rows.append({"volume": vid, "model": c["model"], "k": c["k"], "candidate": name, "id": mid,
+                                 "predicted": predicted[name], "measured": by[mid]["score"]["rel_rms_all"]})
+    return rows
+
+
+def prediction_summary(rows):
+    """Ratio measured / predicted, and how the candidates' order by prediction fares against the measured one."""
+    out = {"cases": 0, "ratio": None, "picked_measured_best": 0, "loss_db": []}
+    if not rows:
+        return out
+    ratios = sorted(r["measured"] / r["predicted"] for r in rows if r["predicted"] > 0)
+    out["ratio"] = {"min": ratios[0], "median": statistics.median(ratios), "max": ratios[-1]}
+    cases = {}
+    for r in rows:
+        cases.setdefault((r["volume"], r["model"], r["k"]), []).append(r)
+    out["cases"] = len(cases)
+    for key, rs in cases.items():
+        by_prediction = min(rs, key=lambda r: r["predicted"])
+        by_measure = min(rs, key=lambda r: r["measured"])
+        out["picked_measured_best"] += by_prediction is by_measure
+        out["loss_db"].append(20.0 * math.log10(by_prediction["measured"] / by_measure["measured"]))
+    return out
+
+
+def chart_predictions(results, path, smoke):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from matplotlib.ticker import FormatStrFormatter, NullFormatter
+
+    rows = predictions_of(results)
+    if not rows:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.4))
+    colours = {"spectrum-matched": "tab:red", "freq --window none": "tab:purple", "linear": "tab:green",
+               "cubic": "tab:blue", "bspline3": "tab:orange", "lanczos": "tab:brown"}
+    markers = {vid: m for vid, m in zip(results["volumes"], ("o", "s", "^", "D", "v"))}
+    for ax, model in zip(axes, ("point", "thick")):
+        rs = [r for r in rows if r["model"] == model]
+        for name, colour in colours.items():
+            for vid, marker in markers.items():
+                sel = [r for r in rs if r["candidate"] == name and r["volume"] == vid]
+                if sel:
+                    ax.scatter([r["predicted"] for r in sel], [r["measured"] for r in sel], c=colour, marker=marker,
+                               s=18, label=f"{name}" if vid == next(iter(markers)) else None, alpha=0.8)
+        if rs:
+            lo = min(min(r["predicted"], r["measured"]) for r in rs) * 0.9
+            hi = max(max(r["predicted"], r["measured"]) for r in rs) * 1.1
+            ax.plot([lo, hi], [lo, hi], color="black", lw=0.7, ls="--", label="measured = predicted")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_formatter(FormatStrFormatter("%g"))
+                axis.set_minor_formatter(NullFormatter())
+            ticks = [t for t in (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0) if lo <= t <= hi]
+            ax.set_xticks(ticks)
+            ax.set_yticks(ticks)
+        ax.set_title(f"{model} slices ({', '.join(f'{m} {v}' for v, m in markers.items())})", fontsize=8)
+        ax.set_xlabel("predicted relative RMS (--report, spectrum model)", fontsize=8)
+        ax.set_ylabel("measured relative RMS (all slices of the scored range)", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.tick_params(labelsize=7)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("R6: --method auto's predicted error against the measured one, per method and case"
+                 + (" [smoke]" if smoke else ""), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=95)
+    plt.close(fig)
+    return path
+
+
+def prediction_section(results, rel_dir):
+    rows = predictions_of(results)
+    if not rows:
+        return []
+    summary = prediction_summary(rows)
+    losses = summary["loss_db"]
+    ratio = summary["ratio"]
+    L = ["## What auto predicts against what it measures", "",
+         "Where `--method auto` used its filter, its `--report` predicts the relative RMS error, averaged over every "
+         "output position, of the filter and of five fixed methods from the spectrum model alone "
+         "(`predicted_relative_rms`, docs/methods.md 4.2). Measured here: the relative RMS over every slice of the "
+         "scored range, the kept slices included (for the point rows the table above scores the dropped ones only).",
+         "", f"![predicted against measured]({os.path.join(rel_dir, 'realscan_predicted.png')})", "",
+         f"- {summary['cases']} cases, {len(rows)} method-case pairs: measured / predicted from {ratio['min']:.2f} to "
+         f"{ratio['max']:.2f} (median {ratio['median']:.2f}); above 1 the model is optimistic.",
+         f"- The method the prediction ranks first is the measured best of the six in {summary['picked_measured_best']} "
+         f"of {summary['cases']} cases; choosing by prediction would lose {max(losses):.2f} dB at worst (median "
+         f"{statistics.median(losses):.2f} dB) against the measured best of the six.",
+         "- The model takes the spectrum along the finer axes for the magnified one's; where the object is smoother "
+         "through-plane than in-plane (Colin27, an average of registered scans) it is optimistic, and the estimated "
+         "profile absorbs the difference (docs/methods.md 4.2).", ""]
+    return L
 
 
 def chart_gaps(results, path, smoke):
@@ -858,7 +982,7 @@ def psnr_table(vol):
         by = {e["id"]: e for e in c["results"] if e.get("score")}
         vals = {i: by[i]["score"]["psnr_db"] for i in ids if i in by}
         best = max(vals.values()) if vals else None
-        others = {i: v for i, v in vals.items() if i != "fovea:freq"}
+        others = {i: v for i, v in vals.items() if i not in ADAPTIVE_IDS}
         bi = max(others, key=others.get) if others else None
         cells = []
         for i in ids:
@@ -867,7 +991,7 @@ def psnr_table(vol):
             else:
                 s = f"{vals[i]:.2f}"
                 cells.append(f"**{s}**" if best is not None and vals[i] >= best - 1e-9 else s)
-        gap = vals["fovea:freq"] - others[bi] if ("fovea:freq" in vals and bi) else None
+        gap = vals[DEFAULT_ID] - others[bi] if (DEFAULT_ID in vals and bi) else None
         gs = "-" if gap is None else (f"**{gap:+.2f}**" if gap < GAP_TARGET_DB else f"{gap:+.2f}")
         L.append(f"| {c['model']}, k={c['k']} | " + " | ".join(cells) + f" | {gs} | "
                  f"{method_info(bi)['short'] if bi else '-'} |")
@@ -1073,6 +1197,7 @@ def write_markdown(results, path, out_dir):
                  f"{fmt_mm(g.get('default_thickness_mm'))} | {fmt_db(g.get('estimated_gap_db'))} | "
                  f"{fmt_mm(g.get('estimated_thickness_mm'))} |")
     L += ["", observations(results), ""]
+    L += prediction_section(results, rel_dir)
     L += rotate_rows(results)
     L += ["## Protocol", "",
           "- Each volume's slice axis is the axis with the largest spacing (the last axis where they are equal). It keeps "
@@ -1144,7 +1269,7 @@ def write_markdown(results, path, out_dir):
               f"{', '.join(f'{x:.6g}' for x in vol['geometry']['spacing'])} mm, value range {vol['value_range'][0]:g} "
               f"to {vol['value_range'][1]:g} (PSNR peak {vol['peak']:g}); slice axis {'xyz'[vol['slice_axis']]}.", "",
               "PSNR in dB (higher is better; best of each row in bold). *default - best*: fovea's default minus the best "
-              "other method of the row (bold below the target).", "", psnr_table(vol), "",
+              "fixed method of the row (the adaptive rows, auto and rotate-scaled's, left out; bold below the target).", "", psnr_table(vol), "",
               f"![{vid}]({os.path.join(rel_dir, f'realscan_{vid}.png')})", "",
               "Relative RMS error, RMS(error) / RMS(reference) over the scored slices:", "", relrms_table(vol), "",
               "Times (all cases of this volume; the whole job is what the chart shows):", "", time_table(vol, smoke), ""]
@@ -1200,9 +1325,10 @@ def publish(results, out_dir, markdown):
         p = chart_volume(vid, vol, os.path.join(out_dir, f"realscan_{vid}.png"), smoke)
         if p:
             charts.append(os.path.basename(p))
-    p = chart_gaps(results, os.path.join(out_dir, "realscan_gap.png"), smoke)
-    if p:
-        charts.append(os.path.basename(p))
+    for chart, name in ((chart_gaps, "realscan_gap.png"), (chart_predictions, "realscan_predicted.png")):
+        p = chart(results, os.path.join(out_dir, name), smoke)
+        if p:
+            charts.append(os.path.basename(p))
     results["charts"] = charts
     with open(os.path.join(out_dir, "realscan_results.json") + ".tmp", "w") as f:
         json.dump(results, f, indent=1)
