@@ -85,6 +85,11 @@ set_tests_properties("rotate: --reference resamples onto the reference's oblique
 file(WRITE ${BAD}/odd-type.tfm "#Insight Transform File V1.0\n#Transform 0\nTransform: Euler3DTransform_dters\nParameters: 0 0 0 0 0 0\nFixedParameters: 0 0 0 0\n")
 fovea_expect_failure(rotate-transform-odd-type 1 "odd-type.tfm: not a readable ITK transform file: transform type 'Euler3DTransform_dters' is not NAME_double_N_M$"
   INPUT ${BAD}/odd-type.tfm OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd --transform ${BAD}/odd-type.tfm -o ${OUT})
+# "Transform :" (a space before the colon) is a Transform line to ITK's reader, which made the unsupported
+# float VersorTransform and leaked it on the refused path (./dev fuzz's finding): refused before ITK sees it.
+file(WRITE ${BAD}/spaced-key.tfm "#Insight Transform File V1.0\n#Transform 0\nTransform :VersorTransform_float_3_3\nParameters: 0 0 0.1\n")
+fovea_expect_failure(rotate-transform-spaced-key 1 "spaced-key.tfm: not a readable ITK transform file: transform type VersorTransform is not one fovea reads \\(linear 3-D transforms only\\)$"
+  INPUT ${BAD}/spaced-key.tfm OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd --transform ${BAD}/spaced-key.tfm -o ${OUT})
 fovea_expect_failure(rotate-transform-parameters-first 1 "params-first.tfm: not a readable ITK transform file: parameters \\(line 3\\) before any \"Transform:\" line$"
   INPUT ${BAD}/params-first.tfm OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd --transform ${BAD}/params-first.tfm -o ${OUT})
 file(WRITE ${BAD}/params-first.tfm "#Insight Transform File V1.0\n#Transform 0\nParameters: 0 0 0.1 1 2 3\nTransform: VersorRigid3DTransform_double_3_3\nFixedParameters: 1 1 1\n")

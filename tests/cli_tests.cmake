@@ -123,14 +123,17 @@ fovea_expect_failure(missing-file 1 "^fovea-volume-convert: .*/nothing.nrrd: no 
   OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/nothing.nrrd -o ${OUT})
 fovea_expect_failure(unreadable-folder 1 "a-folder.nrrd: is a folder, not a file$"
   OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/a-folder.nrrd -o ${OUT})
-fovea_expect_failure(unknown-format 1 "no-extension: not a NRRD or MetaImage volume"
+fovea_expect_failure(unknown-format 1 "no-extension: not a NRRD, MetaImage or NIfTI volume"
   INPUT ${BAD}/no-extension OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/no-extension -o ${OUT})
-fovea_expect_failure(garbage-nrrd-header 1 "garbage.nrrd: not a NRRD or MetaImage volume"
+fovea_expect_failure(garbage-nrrd-header 1 "garbage.nrrd: not a NRRD, MetaImage or NIfTI volume"
   INPUT ${BAD}/garbage.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/garbage.nrrd -o ${OUT})
 fovea_expect_failure(garbage-mha-header 1 "garbage.mha: unreadable header: MetaImage NDims must be positive integers$"
   INPUT ${BAD}/garbage.mha OUTPUT ${OUT} COMMAND fovea-volume-info ${BAD}/garbage.mha)
-fovea_expect_failure(truncated-nrrd 1 "truncated.nrrd: cannot read the sample data: fread got only"
+fovea_expect_failure(truncated-nrrd 1 "truncated.nrrd: truncated sample data: 10 of 256 bytes$"
   INPUT ${BAD}/truncated.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/truncated.nrrd -o ${OUT})
+# The declared size against the memory budget, before anything is allocated for it (volume-info too).
+fovea_expect_failure(volume-info-max-memory 1 "input.nrrd: the header declares .* MiB of samples \\(as float\\), more than .* MiB \\(--max-memory; by default this machine's memory\\)$"
+  INPUT ${WORK}/input.nrrd COMMAND fovea-volume-info ${WORK}/input.nrrd --max-memory 100)
 fovea_expect_failure(truncated-mha 1 "truncated.mha: truncated sample data: 4 of 256 bytes$"
   INPUT ${BAD}/truncated.mha OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/truncated.mha -o ${OUT})
 fovea_expect_failure(zero-size-axis-nrrd 1 "zero-axis.nrrd: unreadable header: axis 1 size is zero"
@@ -307,3 +310,11 @@ add_test(NAME "resample: auto takes the slice thickness from the NRRD header"
   COMMAND sh -c "\"${BIN}/fovea-volume-convert\" \"${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd\" -o \"${WORK}/auto-thick.nhdr\" && sed -i 's/^kinds:/thicknesses: nan nan 10\\nkinds:/' \"${WORK}/auto-thick.nhdr\" && \"${BIN}/resample-iso\" \"${WORK}/auto-thick.nhdr\" -o \"${WORK}/auto-thick-out.nrrd\" --spacing 3.046876,3.046876,5 --report - --quiet && \"${BIN}/resample-iso\" \"${WORK}/auto-thick.nhdr\" -o \"${WORK}/auto-point-out.nrrd\" --spacing 3.046876,3.046876,5 --slice-thickness 0 --quiet && ! \"${BIN}/fovea-volume-compare\" \"${WORK}/auto-thick-out.nrrd\" \"${WORK}/auto-point-out.nrrd\" --ignore-metadata > /dev/null")
 set_tests_properties("resample: auto takes the slice thickness from the NRRD header"
   PROPERTIES LABELS "cli;realdata" PASS_REGULAR_EXPRESSION "\"slice_thickness_source\": \"header \\(NRRD thicknesses\\)\"")
+
+# NIfTI against nibabel (issue 19): grids (sform, qform, neither, disagreeing, sheared), scaling, byte order,
+# voxels, resampled outputs' affines, a .nii.gz input's pipeline stem, hostile files. nibabel from PyPI.
+add_test(NAME "nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/nifti_nibabel.sh ${BIN} ${FOVEA_TEST_DATA} ${WORK}/nifti-nibabel
+          ${CMAKE_BINARY_DIR}/nibabel-venv)
+set_tests_properties("nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
+  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n")

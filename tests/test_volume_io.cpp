@@ -151,8 +151,18 @@ TEST_CASE("unsupported and broken files fail with InputError naming the file", "
     const Case cases[] = {
         {(dir / "absent.nrrd").string(), "no such file"},
         {dir.string(), "is a folder"},
-        {write("garbage.nrrd", "this is not a volume\n"), "not a NRRD or MetaImage volume"},
-        {write("short.nrrd", nrrd_head + "sizes: 4 4 4\n\n0123456789"), "cannot read the sample data"},
+        {write("garbage.nrrd", "this is not a volume\n"), "not a NRRD, MetaImage or NIfTI volume"},
+        {write("short.nrrd", nrrd_head + "sizes: 4 4 4\n\n0123456789"), "truncated sample data: 10 of 256 bytes"},
+        // ./dev fuzz's finding: 2.9e16 samples declared in a 92-byte file reached the allocation.
+        {write("huge-ascii.nrrd", "NRRD0004\ntype: float\ndimension: 2\nsizes: 28888888888888888 2\nencoding: ascii\n\n1 2 3  12\n"),
+         "samples, more than the 10 bytes of ascii data can hold"},
+        {write("huge-gzip.nrrd", nrrd_head.substr(0, nrrd_head.find("encoding")) + "sizes: 1000 1000 1000\nencoding: gzip\nendian: little\n\nxxxx"),
+         "more than the 4 bytes of gzip data can hold"},
+        // Three sizes whose product wraps around in 64 bits (teem refuses it itself).
+        {write("wrap.nrrd", nrrd_head + "sizes: 4294967296 4294967296 2\n\n0123"), "too large"},
+        {write("huge-gzip.mha", "ObjectType = Image\nNDims = 3\nDimSize = 1000 1000 1000\nElementType = MET_FLOAT\n"
+                                "CompressedData = True\nElementDataFile = LOCAL\nxxxx"),
+         "more than the 4 compressed bytes can hold"},
         {write("short.mha", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n0123"),
          "truncated sample data: 4 of 256 bytes"},
         {write("zero.nrrd", nrrd_head + "sizes: 4 0 4\n\n"), "size is zero"},

@@ -434,9 +434,12 @@ void GradientShadeStep::check(const std::string& output, const std::vector<std::
         outputs.push_back(*path);
         files::check_output_path(*path, inputs);
     }
-    for (const std::string* path : {&opt.gradient_out, &opt.magnitude_out})
-        if (!path->empty() && !io::is_volume_path(*path))
-            throw UsageError(*path + ": unsupported volume format '" + files::extension_of(*path) + "' (use .nrrd, .nhdr, .mha or .mhd)");
+    if (!opt.gradient_out.empty() && (!io::is_volume_path(opt.gradient_out) || io::nifti_path(opt.gradient_out)))
+        throw UsageError(opt.gradient_out + ": unsupported volume format '" + files::extension_of(opt.gradient_out) +
+                         "' for a vector volume (use .nrrd, .nhdr, .mha or .mhd)");
+    if (!opt.magnitude_out.empty() && !io::is_volume_path(opt.magnitude_out))
+        throw UsageError(opt.magnitude_out + ": unsupported volume format '" + files::extension_of(opt.magnitude_out) + "' (use " +
+                         io::volume_extensions_text + ")");
     if (!output.empty()) io::check_image_or_volume_path(output);
 }
 

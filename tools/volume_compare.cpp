@@ -244,7 +244,7 @@ void run(ToolContext& ctx, const Options& opt) {
         if (files::is_stdio(opt.diff_out)) throw UsageError("--diff-out: cannot write to stdout, which holds the result line");
         if (!io::is_volume_path(opt.diff_out))
             throw UsageError("--diff-out: " + opt.diff_out + ": unsupported volume format '" + files::extension_of(opt.diff_out) +
-                             "' (use .nrrd, .nhdr, .mha or .mhd)");
+                             "' (use " + io::volume_extensions_text + ")");
         std::vector<std::string> inputs{opt.a, opt.b};
         if (!opt.mask.empty()) inputs.push_back(opt.mask);
         files::check_output_path(opt.diff_out, inputs);

@@ -18,7 +18,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     files::check_output_path(opt.output, {opt.input});
     if (!io::is_volume_path(opt.output))
         throw UsageError(opt.output + ": unsupported volume format '" + files::extension_of(opt.output) +
-                         "' (use .nrrd, .nhdr, .mha or .mhd)");
+                         "' (use " + io::volume_extensions_text + ")");
     io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     ctx.report_extra()["source_pixel_type"] = io::pixel_type_name(loaded.info.pixel_type);
     auto stage = ctx.stage("write");

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "tools/common/files.hpp"
+#include "tools/common/memory_budget.hpp"
 #include "tools/common/tool.hpp"
 #include "tools/volume_io/volume_io.hpp"
 
@@ -15,6 +16,7 @@ struct Options {
     std::string input;
     bool json = false;
     bool header_only = false;
+    std::string max_memory;
 };
 
 std::string triple(const fovea::Vec3& v) {
@@ -33,19 +35,22 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
         if (opt.header_only) {
             info = io::read_volume_info(opt.input);
         } else {
-            io::LoadedVolume loaded = io::read_volume(opt.input);
+            const double budget = opt.max_memory.empty() ? 0.0 : parse_memory_size(opt.max_memory, "--max-memory");
+            io::LoadedVolume loaded = io::read_volume(opt.input, budget);
             info = loaded.info;
             range = value_range(loaded.volume);
         }
     }
     const Geometry& g = info.geometry;
-    ctx.record_input(opt.input, g);
+    for (const std::string& w : info.warnings) ctx.warn(opt.input + ": " + w);
+    ctx.record_input(opt.input, g, info.geometry_source);
     if (opt.json) {
         nlohmann::json j = geometry_json(g);
         j["file"] = opt.input;
         j["format"] = info.format;
         j["dimension"] = info.dimension;
         j["pixel_type"] = io::pixel_type_name(info.pixel_type);
+        if (!info.geometry_source.empty()) j["geometry_source"] = info.geometry_source;
         j["metadata"] = info.metadata;
         if (range) j["range"] = {{"min", range->min}, {"max", range->max}, {"non_finite", range->non_finite}};
         std::cout << j.dump(2) << "\n";
@@ -59,6 +64,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
               << "origin:      " << triple(g.origin) << "\n"
               << "direction:   " << triple(column(g.direction, 0)) << " | " << triple(column(g.direction, 1))
               << " | " << triple(column(g.direction, 2)) << "  (columns: axis directions)\n";
+    if (!info.geometry_source.empty()) std::cout << "grid from:   " << info.geometry_source << " (NIfTI; LPS)\n";
     if (range) {
         std::cout << "range:       " << range->min << " .. " << range->max;
         if (range->non_finite) std::cout << "  (" << range->non_finite << " NaN/Inf samples)";
@@ -73,9 +79,11 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
 int main(int argc, char** argv) {
     Options opt;
     fovea::cli::ParamTable params;
-    params.add("input", opt.input, "Volume file (.nrrd .nhdr .mha .mhd) or - for stdin").as(fovea::cli::ParamRole::input).must();
+    params.add("input", opt.input, "Volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz) or - for stdin").as(fovea::cli::ParamRole::input).must();
     params.add("json", opt.json, "Print JSON instead of text");
     params.add("header-only", opt.header_only, "Read the header only (no value range)");
+    params.add("max-memory", opt.max_memory, "Refuse a volume whose samples (as float) exceed this [default: physical memory]")
+        .named("SIZE");
     const fovea::ToolInfo info{"fovea-volume-info", "Print a volume's size, spacing, origin, direction, pixel type, value range and metadata", "", false};
     return fovea::run_tool(argc, argv, info, params, [&](fovea::ToolContext& ctx) { run(ctx, opt); });
 }

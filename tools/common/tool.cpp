@@ -128,8 +128,9 @@ void ToolContext::set_exit_status(int code, std::string report_status) {
     exit_status_name_ = std::move(report_status);
 }
 
-void ToolContext::record_input(const std::string& path, const Geometry& g) {
+void ToolContext::record_input(const std::string& path, const Geometry& g, const std::string& geometry_source) {
     inputs_.push_back({{"path", path}, {"geometry", geometry_json(g)}});
+    if (!geometry_source.empty()) inputs_.back()["geometry_source"] = geometry_source;
 }
 
 void ToolContext::record_output(const std::string& path, const Geometry& g) {

@@ -77,7 +77,8 @@ public:
     // it is a terminal, --quiet is off and the work has run for over 2 s.
     std::function<void(double)> progress(const std::string& label);
 
-    void record_input(const std::string& path, const Geometry& g);
+    // geometry_source: where a NIfTI input's grid came from (sform, qform, pixdim); empty for other formats.
+    void record_input(const std::string& path, const Geometry& g, const std::string& geometry_source = {});
     void record_output(const std::string& path, const Geometry& g);
     // Key/values every volume output of this run carries (the pipeline runner's
     // spec hash and step chain).

@@ -1,14 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 find_package(ITK 5.2 REQUIRED COMPONENTS
-  ITKCommon ITKIOImageBase ITKIONRRD ITKIOMeta ITKIOTransformBase ITKIOTransformInsightLegacy)
+  ITKCommon ITKIOImageBase ITKIONRRD ITKIOMeta ITKIONIFTI ITKIOTransformBase ITKIOTransformInsightLegacy)
+find_package(ZLIB REQUIRED)
 # Registers the IO factories; applies to this directory only.
 include(${ITK_USE_FILE})
 
-add_library(fovea_volume_io STATIC volume_io.cpp volume_outputs.cpp step_tool.cpp transform_io.cpp metaimage_header.cpp)
+add_library(fovea_volume_io STATIC volume_io.cpp volume_outputs.cpp step_tool.cpp transform_io.cpp metaimage_header.cpp
+            nifti_header.cpp)
 target_sources(fovea_volume_io PRIVATE vector_volume_io.cpp)
 # SYSTEM: ITK's headers would flood -Wall -Wextra.
 target_include_directories(fovea_volume_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
-target_link_libraries(fovea_volume_io PUBLIC fovea_cli PRIVATE ${ITK_LIBRARIES})
+target_link_libraries(fovea_volume_io PUBLIC fovea_cli PRIVATE ${ITK_LIBRARIES} ZLIB::ZLIB)
 
 # Debian's ITK headers know only gcc (itk_compiler_detection.h stops on clang):
 # the clang fuzz build gives them gcc's detection results (tests/fuzz/itk_clang_shim.h).

@@ -102,12 +102,19 @@ std::string transform_text_problem(const std::string& path) {
         }
         return true;
     };
+    const auto trimmed = [](std::string text) {
+        text.erase(0, text.find_first_not_of(" \t\r\n"));
+        text.erase(text.find_last_not_of(" \t\r\n") + 1);
+        return text;
+    };
     for (int n = 0; n < 100000 && std::getline(in, line); ++n) {
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        if (line.rfind("Transform:", 0) == 0) {
-            std::string name = line.substr(10);
-            name.erase(0, name.find_first_not_of(" \t"));
-            name.erase(name.find_last_not_of(" \t") + 1);
+        // Keys as ITK's text reader takes them: the text before the first ':', spaces trimmed, so
+        // "Transform :Versor..." is a Transform line too (ITK made and leaked that one, found by fuzzing).
+        const auto colon = line.find(':');
+        if (line.empty() || line[0] == '#' || colon == std::string::npos) continue;
+        const std::string key = trimmed(line.substr(0, colon)), value = line.substr(colon + 1);
+        if (key == "Transform") {
+            const std::string name = trimmed(value);
             const auto d = name.find("_double_"), f = name.find("_float_");
             const auto at = d != std::string::npos ? d + 8 : f != std::string::npos ? f + 7 : std::string::npos;
             const bool dims = at != std::string::npos && at + 3 == name.size() && std::isdigit((unsigned char)name[at]) &&
@@ -118,7 +125,7 @@ std::string transform_text_problem(const std::string& path) {
             if (!counts.count(type)) return "transform type " + type + " is not one fovea reads (linear 3-D transforms only)";
             continue;
         }
-        const bool fixed = line.rfind("FixedParameters:", 0) == 0, params = !fixed && line.rfind("Parameters:", 0) == 0;
+        const bool fixed = key == "FixedParameters", params = key == "Parameters";
         if (!fixed && !params) continue;
         if (type.empty()) return "parameters (line " + std::to_string(n + 1) + ") before any \"Transform:\" line";
         // ITK hands such a line to the composite itself, and CompositeTransform::SetParameters on a
@@ -126,7 +133,7 @@ std::string transform_text_problem(const std::string& path) {
         if (type == "CompositeTransform")
             return "CompositeTransform has no parameters of its own (line " + std::to_string(n + 1) + ")";
         std::size_t count = 0;
-        if (!numbers(line.substr(fixed ? 16 : 11), count)) return "line " + std::to_string(n + 1) + ": parameters that are not numbers";
+        if (!numbers(value, count)) return "line " + std::to_string(n + 1) + ": parameters that are not numbers";
         const auto& allowed = fixed ? counts.at(type).second : counts.at(type).first;
         if (std::find(allowed.begin(), allowed.end(), count) == allowed.end())
             return type + " with " + std::to_string(count) + (fixed ? " fixed" : "") + " parameters (line " + std::to_string(n + 1) + ")";

@@ -29,8 +29,9 @@ std::string first_line(const itk::ExceptionObject& e) {
 }  // namespace
 
 void write_vector_volume(const VectorVolume& v, const std::string& path, bool compress, const Metadata& extra) {
-    if (!is_volume_path(path))
-        throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' (use .nrrd, .nhdr, .mha or .mhd)");
+    // fovea reads scalar NIfTI only, so it does not write vector NIfTI either.
+    if (!is_volume_path(path) || nifti_path(path))
+        throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' for a vector volume (use .nrrd, .nhdr, .mha or .mhd)");
     if (v.components.size() != components * v.geometry.voxel_count())
         throw std::logic_error("write_vector_volume: component count does not match the geometry");
     auto image = VectorImage::New();

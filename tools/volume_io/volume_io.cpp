@@ -23,8 +23,10 @@
 
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/memory_budget.hpp"
 #include "tools/volume_io/itk_geometry.hpp"
 #include "tools/volume_io/metaimage_header.hpp"
+#include "tools/volume_io/nifti_header.hpp"
 
 namespace fovea::io {
 namespace {
@@ -71,7 +73,15 @@ bool is_format_key(const std::string& key) {
     return key.rfind("ITK_", 0) == 0 || key.rfind("NRRD_", 0) == 0;
 }
 
-Metadata string_entries(const itk::MetaDataDictionary& dict) {
+// ITK's NIfTI reader puts every header field into the dictionary (dim[1], srow_x, scl_slope, ...): they describe
+// the file as stored, not the volume as read (scaled, in LPS), and would be stale on any output. Only its free
+// texts are kept.
+bool is_nifti_field(const std::string& key, const std::string& value) {
+    const bool text = key == "descrip" || key == "intent_name" || key == "aux_file";
+    return !text || value.empty();
+}
+
+Metadata string_entries(const itk::MetaDataDictionary& dict, bool nifti) {
     Metadata out;
     for (const auto& key : dict.GetKeys()) {
         // ITK's NRRD reader keeps per-axis slice thicknesses as doubles; resample-iso --method auto reads them.
@@ -84,7 +94,9 @@ Metadata string_entries(const itk::MetaDataDictionary& dict) {
         }
         if (is_format_key(key)) continue;
         std::string value;
-        if (itk::ExposeMetaData<std::string>(dict, key, value)) out[key] = value;
+        if (!itk::ExposeMetaData<std::string>(dict, key, value)) continue;
+        if (nifti && is_nifti_field(key, value)) continue;
+        out[key] = value;
     }
     return out;
 }
@@ -115,6 +127,10 @@ std::string stdin_extension_guess() {
     return c == 'N' ? ".nrrd" : ".mha";
 }
 
+// Deflate expands at most about 1032:1 (zlib's technical notes), so a gzip stream of b bytes holds at most
+// 1032 b bytes: the bound by which a header's claimed size is checked against a compressed file.
+constexpr std::uintmax_t deflate_max_ratio = 1032;
+
 // MetaIO reads short data with only a note on stderr and returns garbage, so
 // MetaImage data are measured against the header before ITK reads them.
 std::string metaimage_data_problem(const std::string& path, const metaimage::Header& header) {
@@ -134,6 +150,9 @@ std::string metaimage_data_problem(const std::string& path, const metaimage::Hea
     }
     if (available < expected)
         return "truncated sample data: " + std::to_string(available) + " of " + std::to_string(expected) + " bytes";
+    if (header.compressed && double(available) * double(deflate_max_ratio) < double(header.sample_bytes))
+        return "the header declares " + std::to_string(header.sample_bytes) + " bytes of samples, more than the " +
+               std::to_string(available) + " compressed bytes can hold";
     return {};
 }
 
@@ -169,6 +188,69 @@ std::string nrrd_header_problem(const std::string& path) {
     return {};
 }
 
+// In double: the product of three absurd sizes would wrap around in std::size_t.
+double declared_samples(const Geometry& g) { return double(g.size[0]) * double(g.size[1]) * double(g.size[2]); }
+
+std::size_t component_bytes(PixelType t) {
+    switch (t) {
+        case PixelType::uint8: case PixelType::int8: return 1;
+        case PixelType::uint16: case PixelType::int16: return 2;
+        case PixelType::uint32: case PixelType::int32: case PixelType::float32: return 4;
+        case PixelType::uint64: case PixelType::int64: case PixelType::float64: return 8;
+    }
+    return 8;
+}
+
+// Whether a NRRD's data (attached, or one detached file) can hold the samples its header declares, before
+// anything is allocated for them: a header claiming 2.9e16 samples in a 92-byte file (found by fuzzing) is
+// refused here, not by a failed allocation. bzip2 and lists of data files are not bounded here (the memory
+// check still is).
+std::string nrrd_data_problem(const std::string& path, const VolumeFileInfo& info) {
+    std::ifstream in(path, std::ios::binary);
+    std::string line, encoding = "raw", data_file;
+    if (!std::getline(in, line) || line.rfind("NRRD000", 0) != 0) return {};
+    while (std::getline(in, line)) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (line.empty()) break;
+        const auto colon = line.find(": ");
+        if (line[0] == '#' || colon == std::string::npos || line.find(":=") != std::string::npos) continue;
+        const std::string field = line.substr(0, colon), value = line.substr(colon + 2);
+        if (field == "encoding") encoding = value;
+        if (field == "data file" || field == "datafile") data_file = value;
+    }
+    std::uintmax_t available = 0;
+    std::error_code ec;
+    if (data_file.empty()) {
+        const std::streamoff header_end = in ? std::streamoff(in.tellg()) : -1;
+        const std::uintmax_t size = std::filesystem::file_size(path, ec);
+        if (ec || header_end < 0 || size < std::uintmax_t(header_end)) return "no sample data after the header";
+        available = size - std::uintmax_t(header_end);
+    } else {
+        if (data_file.rfind("LIST", 0) == 0 || data_file.find('%') != std::string::npos) return {};
+        const auto data_path = std::filesystem::path(path).parent_path() / data_file;
+        available = std::filesystem::file_size(data_path, ec);
+        if (ec) return {};  // teem names the missing file itself
+    }
+    const double samples = declared_samples(info.geometry);
+    const double bytes = samples * double(component_bytes(info.pixel_type));
+    double needed = 0.0;  // the fewest bytes that can hold them in this encoding
+    if (encoding == "raw") needed = bytes;
+    else if (encoding == "gzip" || encoding == "gz") needed = bytes / double(deflate_max_ratio);
+    else if (encoding == "ascii" || encoding == "txt" || encoding == "text") needed = 2.0 * samples - 1.0;
+    else if (encoding == "hex") needed = 2.0 * bytes;
+    if (double(available) < needed) {
+        std::ostringstream text;
+        text.precision(15);
+        if (encoding == "raw")
+            text << "truncated sample data: " << available << " of " << needed << " bytes";
+        else
+            text << "the header declares " << samples << " samples, more than the " << available << " bytes of "
+                 << encoding << " data can hold";
+        return text.str();
+    }
+    return {};
+}
+
 // MetaImage headers go through fovea's strict parser (metaimage_header.hpp says
 // why) before MetaIO sees them; the parsed header also sizes the data check.
 std::optional<metaimage::Header> checked_metaimage_header(const std::string& shown_name, const std::string& path) {
@@ -182,13 +264,26 @@ std::optional<metaimage::Header> checked_metaimage_header(const std::string& sho
     }
 }
 
+// NIfTI headers go through fovea's reader (nifti_header.hpp says why) before ITK's; the grid is nibabel's choice.
+std::optional<nifti::GeometryChoice> checked_nifti_geometry(const std::string& shown_name, const std::string& path) {
+    if (!nifti::is_nifti_path(path)) return std::nullopt;
+    try {
+        const nifti::Header header = nifti::read_header(path);
+        if (const std::string problem = nifti::data_problem(path, header); !problem.empty()) throw InputError(shown_name, problem);
+        return nifti::choose_geometry(header);
+    } catch (const nifti::HeaderError& e) {
+        throw InputError(shown_name, e.what());
+    }
+}
+
 OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (const std::string problem = nrrd_header_problem(path); !problem.empty()) throw InputError(shown_name, "unreadable header: " + problem);
     const std::optional<metaimage::Header> metaimage_header = checked_metaimage_header(shown_name, path);
+    const std::optional<nifti::GeometryChoice> nifti_geometry = checked_nifti_geometry(shown_name, path);
     LibraryChatter chatter;
     itk::ImageIOBase::Pointer io =
         itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::CommonEnums::IOFileMode::ReadMode);
-    if (!io) throw InputError(shown_name, "not a NRRD or MetaImage volume (unknown format or unreadable header)");
+    if (!io) throw InputError(shown_name, "not a NRRD, MetaImage or NIfTI volume (unknown format or unreadable header)");
     try {
         io->SetFileName(path);
         io->ReadImageInformation();
@@ -203,7 +298,10 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     OpenedIO opened{io, {}};
     VolumeFileInfo& info = opened.info;
     const std::string class_name = io->GetNameOfClass();
-    info.format = class_name == "NrrdImageIO" ? "NRRD" : class_name == "MetaImageIO" ? "MetaImage" : class_name;
+    info.format = class_name == "NrrdImageIO" ? "NRRD" : class_name == "MetaImageIO" ? "MetaImage"
+                  : class_name == "NiftiImageIO" ? "NIfTI" : class_name;
+    if (info.format == "NIfTI" && !nifti_geometry)
+        throw InputError(shown_name, "NIfTI header was not checked (not a .nii or .nii.gz name)");
 
     if (io->GetPixelType() != itk::IOPixelEnum::SCALAR || io->GetNumberOfComponents() != 1)
         throw InputError(shown_name, "unsupported pixel type " + itk::ImageIOBase::GetPixelTypeAsString(io->GetPixelType()) +
@@ -229,9 +327,18 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     for (unsigned a = 0; a < 3; ++a)
         if (a >= dims)
             for (unsigned r = 0; r < 3; ++r) g.direction[r][a] = double(r == a);
+    if (nifti_geometry) {
+        // ITK chooses between sform and qform by rules of its own: the grid is nibabel's (nifti_header.hpp).
+        if (nifti_geometry->geometry.size != g.size) throw InputError(shown_name, "ITK's NIfTI reader and fovea's disagree on the sizes");
+        g = nifti_geometry->geometry;
+        info.geometry_source = nifti_geometry->source;
+        info.warnings = nifti_geometry->warnings;
+    }
     if (const std::string problem = geometry_problem(g); !problem.empty())
         throw InputError(shown_name, "bad geometry: " + problem);
-    info.metadata = string_entries(io->GetMetaDataDictionary());
+    info.metadata = string_entries(io->GetMetaDataDictionary(), info.format == "NIfTI");
+    if (info.format == "NRRD")
+        if (const std::string problem = nrrd_data_problem(path, info); !problem.empty()) throw InputError(shown_name, problem);
     if (info.format == "MetaImage") {
         if (!metaimage_header) throw InputError(shown_name, "MetaImage header was not checked (not a .mha or .mhd name)");
         if (const std::string problem = metaimage_data_problem(path, *metaimage_header); !problem.empty())
@@ -240,8 +347,12 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     return opened;
 }
 
-LoadedVolume read_from(const std::string& shown_name, const std::string& path) {
+LoadedVolume read_from(const std::string& shown_name, const std::string& path, double max_bytes) {
     OpenedIO opened = open_volume(shown_name, path);
+    const double bytes = declared_samples(opened.info.geometry) * sizeof(float);
+    if (bytes > max_bytes)
+        throw InputError(shown_name, "the header declares " + mib_text(bytes) + " of samples (as float), more than " +
+                                         mib_text(max_bytes) + " (--max-memory; by default this machine's memory)");
     LoadedVolume loaded;
     loaded.info = opened.info;
     auto reader = itk::ImageFileReader<Image3>::New();
@@ -374,10 +485,14 @@ PixelType parse_pixel_type(const std::string& name) {
     throw UsageError("--type: unknown pixel type '" + name + "'");
 }
 
+const char* const volume_extensions_text = ".nrrd, .nhdr, .mha, .mhd, .nii or .nii.gz";
+
+bool nifti_path(const std::string& path) { return nifti::is_nifti_path(path); }
+
 bool is_volume_path(const std::string& path) {
     if (files::is_stdio(path)) return true;
     const std::string ext = files::extension_of(path);
-    return ext == ".nrrd" || ext == ".nhdr" || ext == ".mha" || ext == ".mhd";
+    return ext == ".nrrd" || ext == ".nhdr" || ext == ".mha" || ext == ".mhd" || nifti::is_nifti_path(path);
 }
 
 VolumeFileInfo read_volume_info(const std::string& path) {
@@ -389,18 +504,19 @@ VolumeFileInfo read_volume_info(const std::string& path) {
     return open_volume(path, path).info;
 }
 
-LoadedVolume read_volume(const std::string& path) {
+LoadedVolume read_volume(const std::string& path, double max_bytes) {
     files::check_input_file(path);
+    if (!(max_bytes > 0.0)) max_bytes = physical_memory_bytes();
     if (files::is_stdio(path)) {
         files::SpooledStdin spooled(stdin_extension_guess());
-        return read_from(path, spooled.path().string());
+        return read_from(path, spooled.path().string(), max_bytes);
     }
-    return read_from(path, path);
+    return read_from(path, path, max_bytes);
 }
 
 WriteResult write_volume(const Volume& volume, const std::string& path, const WriteOptions& options, const Metadata& extra) {
     if (!is_volume_path(path))
-        throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' (use .nrrd, .nhdr, .mha or .mhd)");
+        throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' (use " + volume_extensions_text + ")");
     if (volume.samples.size() != volume.geometry.voxel_count())
         throw std::logic_error("write_volume: sample count does not match the geometry");
     files::PendingOutput pending(path, ".nrrd");

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 // Volume files through ITK (docs/methods.md 2): .nrrd (raw/gzip), .nhdr + data,
-// .mha, .mhd + raw; '-' is stdin/stdout as NRRD. ITK stays behind this
+// .mha, .mhd + raw, .nii, .nii.gz; '-' is stdin/stdout as NRRD. ITK stays behind this
 // header: nothing here includes it.
 #include <cstddef>
 #include <string>
@@ -22,9 +22,11 @@ std::vector<std::string> writable_pixel_type_names();
 struct VolumeFileInfo {
     Geometry geometry;
     PixelType pixel_type = PixelType::float32;
-    std::string format;  // "NRRD" or "MetaImage"
+    std::string format;  // "NRRD", "MetaImage" or "NIfTI"
     int dimension = 3;   // as stored: 2 or 3
     Metadata metadata;
+    std::string geometry_source;        // NIfTI: "sform", "qform" or "pixdim" (nifti_header.hpp)
+    std::vector<std::string> warnings;  // about the header, for the tool to pass on
 };
 
 struct LoadedVolume {
@@ -34,9 +36,14 @@ struct LoadedVolume {
 
 // Header only: no sample data is read. Throws InputError("FILE: problem").
 VolumeFileInfo read_volume_info(const std::string& path);
-LoadedVolume read_volume(const std::string& path);
+// Refuses (InputError) a header whose samples, as float, exceed max_bytes (<= 0: this machine's physical
+// memory) before anything is allocated for them.
+LoadedVolume read_volume(const std::string& path, double max_bytes = 0.0);
 
 bool is_volume_path(const std::string& path);  // by extension, or '-'
+// The extensions is_volume_path accepts, for messages: ".nrrd, .nhdr, .mha, .mhd, .nii or .nii.gz".
+extern const char* const volume_extensions_text;
+bool nifti_path(const std::string& path);  // .nii or .nii.gz
 
 struct WriteOptions {
     PixelType type = PixelType::float32;

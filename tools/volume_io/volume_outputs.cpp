@@ -10,7 +10,8 @@ LoadedVolume read_input(ToolContext& ctx, const std::string& path) {
         auto stage = ctx.stage("read");
         return read_volume(path);
     }();
-    ctx.record_input(path, loaded.volume.geometry);
+    for (const std::string& w : loaded.info.warnings) ctx.warn(path + ": " + w);
+    ctx.record_input(path, loaded.volume.geometry, loaded.info.geometry_source);
     return loaded;
 }
 
