@@ -223,6 +223,13 @@ Header read_header(const std::string& path) {
         throw HeaderError("bad vox_offset " + text(h.vox_offset) + " (a .nii's data start at byte 352 or later)");
     if (h.vox_offset != std::floor(h.vox_offset)) throw HeaderError("vox_offset " + text(h.vox_offset) + " is not a whole byte");
 
+    // ITK's reader builds both matrices and aborts (a vnl assertion) on a non-finite entry (found by fuzzing).
+    for (std::size_t offset : {80u, 84u, 88u, 256u, 260u, 264u, 268u, 272u, 276u})
+        if (!std::isfinite(f.at<float>(offset)))
+            throw HeaderError("a non-finite number in the header's geometry (byte " + std::to_string(offset) + ")");
+    for (std::size_t offset = 280; offset < 328; offset += 4)
+        if (!std::isfinite(f.at<float>(offset)))
+            throw HeaderError("a non-finite number in the header's sform (byte " + std::to_string(offset) + ")");
     const double qfac = h.pixdim[0] < 0 ? -1.0 : 1.0;  // 0 counts as 1 (NIfTI-1 standard)
     const std::array<double, 3> zooms{h.pixdim[1], h.pixdim[2], h.pixdim[3]};
     h.qform = qform_affine(f.at<float>(256), f.at<float>(260), f.at<float>(264), qfac, zooms,

@@ -215,7 +215,10 @@ std::string nrrd_data_problem(const std::string& path, const VolumeFileInfo& inf
         const auto colon = line.find(": ");
         if (line[0] == '#' || colon == std::string::npos || line.find(":=") != std::string::npos) continue;
         const std::string field = line.substr(0, colon), value = line.substr(colon + 2);
-        if (field == "encoding") encoding = value;
+        if (field == "encoding") {
+            encoding = value;  // teem reads its enums in any case ("aScii", found by fuzzing)
+            std::transform(encoding.begin(), encoding.end(), encoding.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+        }
         if (field == "data file" || field == "datafile") data_file = value;
     }
     std::uintmax_t available = 0;
@@ -233,9 +236,10 @@ std::string nrrd_data_problem(const std::string& path, const VolumeFileInfo& inf
     }
     const double samples = declared_samples(info.geometry);
     const double bytes = samples * double(component_bytes(info.pixel_type));
-    double needed = 0.0;  // the fewest bytes that can hold them in this encoding
+    // The fewest bytes that can hold them in this encoding; any other name (teem refuses bzip2 here) is held to
+    // deflate's bound.
+    double needed = bytes / double(deflate_max_ratio);
     if (encoding == "raw") needed = bytes;
-    else if (encoding == "gzip" || encoding == "gz") needed = bytes / double(deflate_max_ratio);
     else if (encoding == "ascii" || encoding == "txt" || encoding == "text") needed = 2.0 * samples - 1.0;
     else if (encoding == "hex") needed = 2.0 * bytes;
     if (double(available) < needed) {
