@@ -9,6 +9,7 @@ add_library(fovea_resample STATIC
   spectrum_matched.cpp
   spatial_axis.cpp
   separable_resample.cpp
+  label_resample.cpp
   fft_plan_cache.cpp
   kernels.cpp
   shear_factorization.cpp

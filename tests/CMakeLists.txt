@@ -17,6 +17,7 @@ add_executable(fovea_unit_tests
   test_files.cpp
   test_resample.cpp
   test_spectrum_matched.cpp
+  test_label_resample.cpp
   test_kernels.cpp
   test_projection.cpp
   test_wavelets.cpp

@@ -318,3 +318,16 @@ add_test(NAME "nifti: reads and writes what nibabel reads and writes (real volum
           ${CMAKE_BINARY_DIR}/nibabel-venv)
 set_tests_properties("nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
   PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n")
+
+# --- --labels (docs/methods.md 4.8): a label map in, only its labels out, in its integer type ---
+file(WRITE ${WORK}/labels.nrrd "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 3\nspacings: 1 1 3\nencoding: ascii\n\n0 0 0 0 0 0 0 1 1 1 1 0 0 1 1 1 1 0 0 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 1 1 1 1 0 0 1 2 2 1 0 0 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 1 1 1 1 0 0 1 2 2 1 0 0 1 1 1 1 0 0 0 0 0 0 0\n")
+add_test(NAME "resample: --labels keeps the labels and their integer type"
+  COMMAND sh -c "\"${BIN}/resample-iso\" \"${WORK}/labels.nrrd\" -o - --spacing 1 --labels | \"${BIN}/fovea-volume-info\" -")
+set_tests_properties("resample: --labels keeps the labels and their integer type" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "pixel type:  uint8\nsize: +6 5 9\n.*range: +0 \\.\\. 2\n")
+add_test(NAME "rotate: --labels keeps the labels and their integer type"
+  COMMAND sh -c "\"${BIN}/rotate-scaled\" \"${WORK}/labels.nrrd\" -o - --rotate 0,0,20 --spacing 1 --labels | \"${BIN}/fovea-volume-info\" -")
+set_tests_properties("rotate: --labels keeps the labels and their integer type" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "pixel type:  uint8\n.*range: +0 \\.\\. 2\n")
+fovea_expect_failure(labels-not-integers 1 "input.nrrd: --labels: label maps hold integers"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --labels)

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "libresample/separable_resample.hpp"
+#include "tools/label_map.hpp"
 #include "tools/spectrum_model_choice.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
@@ -107,11 +108,47 @@ ResampleIsoStep::ResampleIsoStep() {
     params.add("window", opt.window, "freq: spectral window against ringing; auto = none below magnification 2, welch above [LME]")
         .one_of({"auto", "none", "welch", "hann", "blackman"});
     params.add("clamp", opt.clamp, "Clamp the output to the input's value range (removes ringing over- and undershoot)");
+    params.add("labels", opt.labels, label_map_help);
     add_nan_param(params, opt.nan);
     io::add_volume_output_params(params, opt.out);
 }
 
 const ToolInfo& ResampleIsoStep::info() const { return resample_iso_info; }
+
+Volume ResampleIsoStep::run_labels(ToolContext& ctx, Volume input, const std::string& input_name, const std::string& output_path) {
+    const ResampleIsoOptions& opt = opt_;
+    if (opt.clamp) ctx.warn("--clamp does not apply to --labels (the output holds only the input's labels)");
+    if (opt.method == "auto" && opt.slice_thickness != "auto") ctx.warn("--slice-thickness does not apply to --labels");
+    apply_nan_policy(ctx, input, input_name, opt.nan);
+    const ResampleGrid grid = planned_grid(input.geometry, opt, &ctx);
+    SeparableOptions so;
+    so.method = opt.method == "auto" ? label_map_default_method : opt.method;
+    so.a = opt.a;
+    so.radius = opt.radius;
+    so.boundary = parse_boundary(opt.boundary);
+    so.window = opt.window == "auto" ? SpectralWindow::none : parse_spectral_window(opt.window);
+    so.fft = parse_fft_path(opt.fft);
+    LabelMapResult result = resample_label_map(
+        ctx, input, input_name,
+        [&](const Volume& v) {
+            try {
+                return resample_separable(v, grid, so, ctx.plans(1), ctx.threads()).volume;
+            } catch (const std::invalid_argument& e) {
+                throw UsageError(e.what());
+            }
+        },
+        so.method);
+    input = Volume();
+    result.volume.metadata["fovea_resample_method"] = "labels:" + so.method;
+    for (int a = 0; a < 3; ++a) result.volume.metadata.erase("NRRD_thicknesses[" + std::to_string(a) + "]");
+    if (!output_path.empty()) {
+        auto stage = ctx.stage("write");
+        io::VolumeOutputOptions out = opt.out;
+        out.type = result.type;
+        io::write_volume_output(ctx, result.volume, output_path, out);
+    }
+    return std::move(result.volume);
+}
 
 void ResampleIsoStep::check(const std::string& output, const std::vector<std::string>& keep) const {
     if (output.empty()) return;
@@ -132,6 +169,7 @@ Step::Estimate ResampleIsoStep::estimate(const Geometry& input) const {
 
 Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& input_name, const std::string& output_path) {
     const ResampleIsoOptions& opt = opt_;
+    if (opt.labels) return run_labels(ctx, std::move(input), input_name, output_path);
     const bool frequency = opt.method == "freq" || opt.method == "auto";
     if (!frequency && (opt.boundary != "mirror" || opt.window != "auto" || opt.fft != "auto"))
         ctx.warn("--boundary, --window and --fft apply to --method freq and auto only; spatial kernels use a mirror boundary");

@@ -21,6 +21,7 @@ struct ResampleIsoOptions {
     std::string boundary = "mirror";
     std::string window = "auto";
     bool clamp = false;
+    bool labels = false;
     std::string nan = "error";
     io::VolumeOutputOptions out;
 };
@@ -34,6 +35,7 @@ public:
     Volume run(ToolContext& ctx, Volume input, const std::string& input_name, const std::string& output) override;
 
 private:
+    Volume run_labels(ToolContext& ctx, Volume input, const std::string& input_name, const std::string& output);
     ResampleIsoOptions opt_;
 };
 

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "tools/rotate_scaled_step.hpp"
 
+#include "tools/label_map.hpp"
 #include "tools/spectrum_model_choice.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -92,6 +94,7 @@ void add_rotate_scaled_params(cli::ParamTable& params, RotateScaledOptions& opt)
                "(resample-iso's auto); freq: beam shears exact in the frequency domain; or a spatial kernel (bspline3 prefiltered)")
         .one_of({"auto", "freq", "cubic", "linear", "nearest", "bspline3"});
     params.add("slice-thickness", opt.slice_thickness, slice_thickness_help).named("auto|estimate|MM");
+    params.add("labels", opt.labels, std::string(label_map_help) + "; outside the input: --fill");
     add_nan_param(params, opt.nan);
     io::add_volume_output_params(params, opt.out);
 }
@@ -162,9 +165,46 @@ AffineTransform checked_transform(const RotateScaledOptions& opt, const Geometry
     }
 }
 
+// --labels: each label's signed distance resampled by the same shears or kernel; samples outside the input
+// (every distance there is the fill marker) get --fill.
+Volume rotate_scaled_labels(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input, const Geometry& grid,
+                            const AffineTransform& t, const std::string& culprit, std::string* label_type) {
+    if (opt.method == "auto" && opt.slice_thickness != "auto") ctx.warn("--slice-thickness does not apply to --labels");
+    const std::string method = opt.method == "auto" ? label_map_default_method : opt.method;
+    AffineResampleOptions ro;
+    ro.method = parse_affine_method(method);
+    ro.sinc = true;
+    ro.fill = std::numeric_limits<float>::max();
+    std::vector<char> outside;
+    LabelMapResult result = resample_label_map(
+        ctx, input, opt.input,
+        [&](const Volume& v) {
+            try {
+                Volume r = resample_affine(v, grid, t, ro, ctx.plans(1), ctx.threads(), nullptr);
+                if (outside.empty()) {
+                    outside.resize(r.samples.size());
+                    for (std::size_t i = 0; i < r.samples.size(); ++i) outside[i] = r.samples[i] == ro.fill;
+                }
+                return r;
+            } catch (const std::invalid_argument& e) {
+                throw InputError(culprit, e.what());
+            }
+        },
+        method);
+    std::size_t filled = 0;
+    for (std::size_t i = 0; i < outside.size(); ++i)
+        if (outside[i]) result.volume.samples[i] = float(opt.fill), ++filled;
+    if (filled == outside.size()) ctx.warn("no output sample lies inside the input: the output is all --fill");
+    result.volume.metadata["fovea_rotate_method"] = "labels:" + method;
+    ctx.report_extra()["method"] = "labels:" + method;
+    ctx.report_extra()["inside_fraction"] = 1.0 - double(filled) / double(std::max<std::size_t>(1, outside.size()));
+    if (label_type) *label_type = result.type;
+    return std::move(result.volume);
+}
+
 }  // namespace
 
-Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input) {
+Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input, std::string* label_type) {
     check_rotate_scaled_options(opt);
     const std::string culprit = opt.transform.empty() ? "--scale/--rotate/--axis" : opt.transform;
     const AffineTransform t = checked_transform(opt, input.geometry, &ctx);
@@ -176,6 +216,7 @@ Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Vol
     AffineResampleOptions ro;
     ro.method = parse_affine_method(opt.method == "auto" ? "freq" : opt.method);
     ro.fill = float(opt.fill);
+    if (opt.labels) return rotate_scaled_labels(ctx, opt, input, grid, t, culprit, label_type);
     if (opt.method != "auto" && opt.slice_thickness != "auto") ctx.warn("--slice-thickness applies to --method auto only");
     if (opt.method == "auto") {
         auto stage = ctx.stage("analyse");
@@ -229,11 +270,14 @@ Volume RotateScaledStep::run(ToolContext& ctx, Volume input, const std::string& 
     RotateScaledOptions opt = opt_;
     opt.input = input_name;
     apply_nan_policy(ctx, input, input_name, opt.nan);
-    Volume output = rotate_scaled(ctx, opt, input);
+    std::string label_type;
+    Volume output = rotate_scaled(ctx, opt, input, &label_type);
     input = Volume();
     if (!output_path.empty()) {
         auto stage = ctx.stage("write");
-        io::write_volume_output(ctx, output, output_path, opt.out);
+        io::VolumeOutputOptions out = opt.out;
+        if (opt.labels) out.type = label_type;
+        io::write_volume_output(ctx, output, output_path, out);
     }
     return output;
 }

@@ -30,6 +30,7 @@ struct RotateScaledOptions {
     std::vector<double> spacing;
     double fill = 0.0;
     std::string method = "auto";
+    bool labels = false;
     std::string slice_thickness = "auto";
     std::string nan = "error";
     io::VolumeOutputOptions out;
@@ -45,7 +46,8 @@ AffineTransform rotate_scaled_transform(const RotateScaledOptions& opt, const Ge
 
 // Reads the small side files (--transform, --reference header), resamples, reports the
 // factorization (order, shear factors, 90-degree split) in ctx.report_extra().
-Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input);
+// label_type: with --labels, the pixel type the output is written in (label_map.hpp).
+Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input, std::string* label_type = nullptr);
 
 extern const ToolInfo rotate_scaled_info;
 

@@ -14,6 +14,7 @@ Parts, in order (each is a script of this folder, run in its own process, writin
     rotate     rotate-scaled against SimpleITK linear/B-spline/Lanczos on a band-limited object
     stability  where each method fails: Gibbs, wrap-around, FVR padding, chirp-z length, shear near 180 degrees...
     realscan   R6: leave slices out of real thin-slice CT/MR scans, resample-iso against SimpleITK and scipy
+    labels     label maps across thick slices: resample-iso --labels against SimpleITK nearest / label-Gaussian
 A part that fails is recorded and the others still run; the command then exits 1.
 """
 
@@ -45,6 +46,9 @@ PARTS = {
     "realscan": {"script": "realscan_bench.py", "json": "realscan_results.json", "markdown": "benchmarks_realscan.md",
                  "runs": True, "what": "R6 leave-slices-out on real thin-slice scans (resample-iso) against SimpleITK "
                                        "and scipy"},
+    "labels": {"script": "labels_bench.py", "json": "labels_results.json", "markdown": "benchmarks_labels.md",
+               "runs": True, "what": "label maps across thick slices (resample-iso --labels) against SimpleITK's nearest "
+                                     "neighbour and label-Gaussian"},
 }
 
 

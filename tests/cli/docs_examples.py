@@ -38,6 +38,12 @@ PLACEHOLDERS = {
     # Registration: the shipped registration spec's default moving volume, its transform and reference.
     "moving.nrrd": ("make", "fovea-phantom head --size 128,128,64 --spacing 1.5,1.5,3 -o moving.nrrd --quiet"),
     "fixed.nrrd": ("copy", ["pipelines/data/head-reference.nrrd"]),
+    # NIfTI: the bundled volumes converted by fovea itself (tests/cli/nifti_nibabel.py checks that against nibabel).
+    "t1.nii.gz": ("make", "fovea-volume-convert vol.nrrd -o t1.nii.gz --quiet"),
+    "ct.nii.gz": ("make", "fovea-volume-convert ct.mha -o ct.nii.gz --type int16 --quiet"),
+    # No segmentation is bundled: the head phantom on the chest CT's grid size, rounded to integer labels.
+    "ct_seg.nii.gz": ("make", "fovea-phantom head --size 128,128,34 --spacing 3.046876,3.046876,10 -o seg.nrrd --quiet"
+                              " && fovea-volume-convert seg.nrrd -o ct_seg.nii.gz --type uint8 --quiet"),
     "reg.tfm": ("copy", ["pipelines/data/example-rigid.tfm"]),
     # Batches: MR (air is 0, no offset needed) and CT in HU (air -1024, with --set *.offset=1024).
     "scans/*.nrrd": ("copy", ["tests/data/mr_brain_pd_oblique_series.nrrd",
