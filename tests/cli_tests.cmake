@@ -121,7 +121,7 @@ set_tests_properties("cli fixture: input volume" PROPERTIES FIXTURES_SETUP cli_i
 set(OUT ${WORK}/out.nrrd)
 fovea_expect_failure(missing-file 1 "^fovea-volume-convert: .*/nothing.nrrd: no such file$"
   OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/nothing.nrrd -o ${OUT})
-fovea_expect_failure(unreadable-folder 1 "a-folder.nrrd: is a folder, not a file$"
+fovea_expect_failure(unreadable-folder 1 "a-folder.nrrd: a folder with no DICOM images \\(fovea reads a folder as one DICOM series\\)$"
   OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/a-folder.nrrd -o ${OUT})
 fovea_expect_failure(unknown-format 1 "no-extension: not a NRRD, MetaImage or NIfTI volume"
   INPUT ${BAD}/no-extension OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/no-extension -o ${OUT})
@@ -314,10 +314,19 @@ set_tests_properties("resample: auto takes the slice thickness from the NRRD hea
 # NIfTI against nibabel (issue 19): grids (sform, qform, neither, disagreeing, sheared), scaling, byte order,
 # voxels, resampled outputs' affines, a .nii.gz input's pipeline stem, hostile files. nibabel from PyPI.
 add_test(NAME "nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/nifti_nibabel.sh ${BIN} ${FOVEA_TEST_DATA} ${WORK}/nifti-nibabel
-          ${CMAKE_BINARY_DIR}/nibabel-venv)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv nifti_nibabel.py
+          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/nifti-nibabel)
 set_tests_properties("nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
-  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n")
+  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
+  RESOURCE_LOCK python-check-venv)
+# DICOM series folders made with pydicom from the real oblique MR, against dcm2niix (issue 19): sorting, rescale,
+# RLE, --series, and the refusals (missing slice, tilt, mixed sizes, short pixels, not DICOM, empty).
+add_test(NAME "dicom: series folders read as written and as dcm2niix reads them; broken series refused"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv dicom_series.py
+          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/dicom-series)
+set_tests_properties("dicom: series folders read as written and as dcm2niix reads them; broken series refused"
+  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
+  RESOURCE_LOCK python-check-venv)
 
 # --- --labels (docs/methods.md 4.8): a label map in, only its labels out, in its integer type ---
 file(WRITE ${WORK}/labels.nrrd "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 3\nspacings: 1 1 3\nencoding: ascii\n\n0 0 0 0 0 0 0 1 1 1 1 0 0 1 1 1 1 0 0 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 1 1 1 1 0 0 1 2 2 1 0 0 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 1 1 1 1 0 0 1 2 2 1 0 0 1 1 1 1 0 0 0 0 0 0 0\n")

@@ -150,7 +150,7 @@ TEST_CASE("unsupported and broken files fail with InputError naming the file", "
     };
     const Case cases[] = {
         {(dir / "absent.nrrd").string(), "no such file"},
-        {dir.string(), "is a folder"},
+        {dir.string(), "a folder with no DICOM images"},
         {write("garbage.nrrd", "this is not a volume\n"), "not a NRRD, MetaImage or NIfTI volume"},
         {write("short.nrrd", nrrd_head + "sizes: 4 4 4\n\n0123456789"), "truncated sample data: 10 of 256 bytes"},
         // ./dev fuzz's finding: 2.9e16 samples declared in a 92-byte file reached the allocation.

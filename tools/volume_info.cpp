@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // volume-info: what a volume file holds (like c3d -info, unu head, mrinfo).
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -26,8 +27,26 @@ std::string triple(const fovea::Vec3& v) {
     return out.str();
 }
 
+// A DICOM folder: its series, one per line (or in the JSON); true when there are several and --series chose
+// none, so that the listing is the whole answer.
+bool list_dicom_series(const Options& opt) {
+    using namespace fovea;
+    std::error_code ec;
+    if (files::is_stdio(opt.input) || !std::filesystem::is_directory(opt.input, ec)) return false;
+    const std::vector<std::string> lines = io::dicom_series_lines(opt.input);
+    const bool only_list = lines.size() > 1 && dicom_series_choice().empty();
+    if (opt.json && only_list) {
+        std::cout << nlohmann::json{{"file", opt.input}, {"format", "DICOM"}, {"series", lines}}.dump(2) << "\n";
+    } else if (!opt.json) {
+        std::cout << "series:      " << lines.size() << " in the folder" << (only_list ? " (choose one with --series UID)" : "") << "\n";
+        for (const std::string& l : lines) std::cout << "  " << l << "\n";
+    }
+    return only_list;
+}
+
 void run(fovea::ToolContext& ctx, const Options& opt) {
     using namespace fovea;
+    if (list_dicom_series(opt)) return;
     io::VolumeFileInfo info;
     std::optional<ValueRange> range;
     {
@@ -64,7 +83,8 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
               << "origin:      " << triple(g.origin) << "\n"
               << "direction:   " << triple(column(g.direction, 0)) << " | " << triple(column(g.direction, 1))
               << " | " << triple(column(g.direction, 2)) << "  (columns: axis directions)\n";
-    if (!info.geometry_source.empty()) std::cout << "grid from:   " << info.geometry_source << " (NIfTI; LPS)\n";
+    if (!info.geometry_source.empty())
+        std::cout << "grid from:   " << info.geometry_source << (info.format == "NIfTI" ? " (NIfTI, turned into LPS)" : "") << "\n";
     if (range) {
         std::cout << "range:       " << range->min << " .. " << range->max;
         if (range->non_finite) std::cout << "  (" << range->non_finite << " NaN/Inf samples)";
@@ -79,7 +99,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
 int main(int argc, char** argv) {
     Options opt;
     fovea::cli::ParamTable params;
-    params.add("input", opt.input, "Volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz) or - for stdin").as(fovea::cli::ParamRole::input).must();
+    params.add("input", opt.input, "Volume file (.nrrd .nhdr .mha .mhd .nii .nii.gz), a DICOM series folder, or - for stdin").as(fovea::cli::ParamRole::input).must();
     params.add("json", opt.json, "Print JSON instead of text");
     params.add("header-only", opt.header_only, "Read the header only (no value range)");
     params.add("max-memory", opt.max_memory, "Refuse a volume whose samples (as float) exceed this [default: physical memory]")

@@ -62,6 +62,7 @@ SKIP = [
     (r"^git\s", "needs the reader's own repository and its history (see old.nrrd in PLACEHOLDERS)"),
     (r"^tests/bench/run\b", "the benchmarks take minutes and build a PyPI venv; CI runs `tests/bench/run --smoke`"),
     (r"build/bench-venv/", "needs the Python environment that tests/bench/run creates"),
+    (r"\bdicom/", "no DICOM series is bundled; tests/cli/dicom_series.py makes series with pydicom and checks them"),
 ]
 
 # What an example says about itself, in its trailing comment: "warns: ..." (it must warn), "exit N"

@@ -79,7 +79,8 @@ def read_back(path, work_name):
     return np.asarray(data, dtype=np.float64)
 
 
-os.makedirs(WORK, exist_ok=True)
+shutil.rmtree(WORK, ignore_errors=True)
+os.makedirs(WORK)
 sources = {"pd": "mr_brain_pd_oblique_series.nrrd", "epi": "mr_epi_oblique_aniso_vox.nrrd"}
 volumes = {}
 for name, file in sources.items():

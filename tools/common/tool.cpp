@@ -165,6 +165,12 @@ json ToolContext::report_json() const {
     return r;
 }
 
+namespace {
+std::string dicom_series_option;
+}  // namespace
+
+const std::string& dicom_series_choice() { return dicom_series_option; }
+
 int run_tool(int argc, char** argv, const ToolInfo& info, cli::ParamTable& params,
              const std::function<void(ToolContext&)>& run) {
     int threads = default_threads();
@@ -181,6 +187,8 @@ int run_tool(int argc, char** argv, const ToolInfo& info, cli::ParamTable& param
     app.add_flag("--quiet", quiet, "No warnings or progress on stderr");
     app.add_option("--report", report_path, "Write a JSON report (parameters, geometry, timings, peak memory, warnings); - for stdout")
         ->type_name("FILE|-");
+    app.add_option("--series", dicom_series_option, "A DICOM folder input holding several series: the SeriesInstanceUID to read")
+        ->type_name("UID");
     if (info.uses_fft)
         app.add_option("--plan", plan_rigor, "FFTW planning: auto = measure where stored wisdom makes it cheap [default: auto]")
             ->check(CLI::IsMember({"auto", "estimate", "measure"}));

@@ -43,6 +43,10 @@ struct ToolInfo {
     bool uses_fft = false;    // adds --plan and the FFTW wisdom cache
 };
 
+// --series UID, every tool's: which DICOM series of a folder input to read (tools/volume_io/dicom_series.hpp);
+// empty = the folder's only series.
+const std::string& dicom_series_choice();
+
 class ToolContext {
 public:
     ToolContext(const ToolInfo& info, int threads, bool quiet, std::string plan_rigor);

@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 find_package(ITK 5.2 REQUIRED COMPONENTS
-  ITKCommon ITKIOImageBase ITKIONRRD ITKIOMeta ITKIONIFTI ITKIOTransformBase ITKIOTransformInsightLegacy)
+  ITKCommon ITKIOImageBase ITKIONRRD ITKIOMeta ITKIONIFTI ITKIOGDCM ITKIOTransformBase ITKIOTransformInsightLegacy)
 find_package(ZLIB REQUIRED)
 # Registers the IO factories; applies to this directory only.
 include(${ITK_USE_FILE})
 
 add_library(fovea_volume_io STATIC volume_io.cpp volume_outputs.cpp step_tool.cpp transform_io.cpp metaimage_header.cpp
-            nifti_header.cpp)
+            nifti_header.cpp dicom_series.cpp)
 target_sources(fovea_volume_io PRIVATE vector_volume_io.cpp)
 # SYSTEM: ITK's headers would flood -Wall -Wextra.
 target_include_directories(fovea_volume_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})

@@ -25,6 +25,8 @@
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
 #include "tools/volume_io/itk_geometry.hpp"
+#include "tools/common/tool.hpp"
+#include "tools/volume_io/dicom_series.hpp"
 #include "tools/volume_io/metaimage_header.hpp"
 #include "tools/volume_io/nifti_header.hpp"
 
@@ -499,7 +501,50 @@ bool is_volume_path(const std::string& path) {
     return ext == ".nrrd" || ext == ".nhdr" || ext == ".mha" || ext == ".mhd" || nifti::is_nifti_path(path);
 }
 
+namespace {
+
+// A folder is a DICOM series (dicom_series.hpp): its header facts, as read_volume_info gives a file's.
+VolumeFileInfo dicom_info(const std::string& folder, dicom::Series& series) {
+    series = dicom::open_series(folder, dicom_series_choice());
+    VolumeFileInfo info;
+    info.geometry = series.geometry;
+    info.pixel_type = series.pixel_type;
+    info.format = "DICOM";
+    if (const std::string problem = geometry_problem(info.geometry); !problem.empty())
+        throw InputError(folder, "bad geometry: " + problem);
+    info.metadata["DICOM_SeriesInstanceUID"] = series.uid;
+    if (!series.description.empty()) info.metadata["DICOM_SeriesDescription"] = series.description;
+    // The slice profile for resample-iso --method auto, under the key the NRRD reader uses (a format key: not
+    // written to outputs).
+    if (series.slice_thickness > 0) {
+        char text[32];
+        std::snprintf(text, sizeof text, "%.17g", series.slice_thickness);
+        info.metadata["NRRD_thicknesses[2]"] = text;
+    }
+    info.geometry_source = "DICOM " + std::to_string(series.files.size()) + " slices sorted along the normal";
+    info.warnings = series.warnings;
+    return info;
+}
+
+bool is_folder(const std::string& path) {
+    std::error_code ec;
+    return !files::is_stdio(path) && std::filesystem::is_directory(path, ec);
+}
+
+}  // namespace
+
+std::vector<std::string> dicom_series_lines(const std::string& folder) {
+    std::vector<std::string> out;
+    for (const dicom::SeriesSummary& s : dicom::list_series(folder))
+        out.push_back(s.uid + "  " + std::to_string(s.files) + " files" + (s.description.empty() ? "" : "  " + s.description));
+    return out;
+}
+
 VolumeFileInfo read_volume_info(const std::string& path) {
+    if (is_folder(path)) {
+        dicom::Series series;
+        return dicom_info(path, series);
+    }
     files::check_input_file(path);
     if (files::is_stdio(path)) {
         files::SpooledStdin spooled(stdin_extension_guess());
@@ -509,8 +554,21 @@ VolumeFileInfo read_volume_info(const std::string& path) {
 }
 
 LoadedVolume read_volume(const std::string& path, double max_bytes) {
-    files::check_input_file(path);
     if (!(max_bytes > 0.0)) max_bytes = physical_memory_bytes();
+    if (is_folder(path)) {
+        dicom::Series series;
+        LoadedVolume loaded;
+        loaded.info = dicom_info(path, series);
+        const double bytes = declared_samples(loaded.info.geometry) * sizeof(float);
+        if (bytes > max_bytes)
+            throw InputError(path, "the series holds " + mib_text(bytes) + " of samples (as float), more than " +
+                                       mib_text(max_bytes) + " (--max-memory; by default this machine's memory)");
+        loaded.volume = Volume(loaded.info.geometry, Volume::Uninitialised{});
+        dicom::read_series(path, series, loaded.volume.samples.data());
+        loaded.volume.metadata = loaded.info.metadata;
+        return loaded;
+    }
+    files::check_input_file(path);
     if (files::is_stdio(path)) {
         files::SpooledStdin spooled(stdin_extension_guess());
         return read_from(path, spooled.path().string(), max_bytes);

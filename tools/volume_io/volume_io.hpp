@@ -34,6 +34,10 @@ struct LoadedVolume {
     VolumeFileInfo info;
 };
 
+// A folder is read as a DICOM series (dicom_series.hpp; --series picks one of several): the geometry from
+// the slices' own positions, `format` "DICOM". These lines list a folder's series: "UID  N files  description".
+std::vector<std::string> dicom_series_lines(const std::string& folder);
+
 // Header only: no sample data is read. Throws InputError("FILE: problem").
 VolumeFileInfo read_volume_info(const std::string& path);
 // Refuses (InputError) a header whose samples, as float, exceed max_bytes (<= 0: this machine's physical
