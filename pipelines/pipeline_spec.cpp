@@ -113,10 +113,19 @@ std::vector<SetOverride> parse_sets(const std::vector<std::string>& sets) {
     return out;
 }
 
+// "scans/ct1/" -> "ct1", "." -> the current folder's name.
+std::string folder_stem(const std::string& path) {
+    fs::path p = fs::absolute(fs::path(path)).lexically_normal();
+    if (p.filename().empty()) p = p.parent_path();
+    return p.filename().string();
+}
+
 InputSource file_input(const std::string& path, const std::string& json_path) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw UsageError(json_path + ": " + path + ": no such file");
-    if (!fs::is_regular_file(path, ec)) throw UsageError(json_path + ": " + path + ": not a regular file");
+    // A folder is a DICOM series (tools/volume_io/dicom_series.hpp); its stem is the folder's name.
+    if (fs::is_directory(path, ec)) return {path, json(), folder_stem(path), path};
+    if (!fs::is_regular_file(path, ec)) throw UsageError(json_path + ": " + path + ": not a regular file or a DICOM folder");
     return {path, json(), stem_of(path), path};
 }
 

@@ -166,6 +166,13 @@ for name, kwargs in (("plain", {}), ("rle", {"compress": True})):
         same = theirs.shape == mine.shape and np.abs(np.asanyarray(theirs.dataobj, np.float64) - mine.get_fdata()).max() == 0
         check(aff < 1e-3 and same, f"{name}: fovea and dcm2niix agree on the affine ({aff:.2g} mm) and the voxels")
 
+# --- a pipeline takes a DICOM folder as an input; its stem is the folder's name -------------------------------
+spec = os.path.join(os.path.dirname(__file__), "..", "..", "pipelines", "slice-interpolation.json")
+pipe_out = os.path.join(WORK, "pipeline")
+r = run("fovea-pipeline", "run", spec, "--input", os.path.join(WORK, "plain") + "/", "--set", f"output_dir={pipe_out}", "--quiet")
+made = sorted(os.listdir(pipe_out)) if os.path.isdir(pipe_out) else []
+check(r.returncode == 0 and [f for f in made if not f.startswith(".")] == ["plain_iso.nrrd"], f"pipeline on a DICOM folder: {made} ({r.stderr.strip()[:100]})")
+
 # --- two series in one folder -----------------------------------------------------------------------------
 folder = os.path.join(WORK, "two")
 first = write_series(folder, data, description="first")
