@@ -22,22 +22,10 @@ import sys
 import nibabel as nib
 import nrrd
 import numpy as np
-import pydicom
 from pydicom.dataset import Dataset, FileMetaDataset
 from pydicom.uid import ExplicitVRLittleEndian, RLELossless, generate_uid
 
-BIN, DATA, WORK = sys.argv[1:4]
-failures = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
-
-
-def run(*args):
-    return subprocess.run([os.path.join(BIN, args[0]), *args[1:]], capture_output=True, text=True)
+from format_checks import DATA, WORK, check, finish, lps_affine, run
 
 
 data, header = nrrd.read(os.path.join(DATA, "mr_brain_pd_oblique_series.nrrd"))  # x, y, z; int16
@@ -103,14 +91,6 @@ def write_series(folder, volume, *, uid=None, description="fovea test PD", compr
             ds.compress(RLELossless, stored)
         ds.save_as(os.path.join(folder, f"{uid[-6:]}-{name_index * 37 % 101:03d}"), enforce_file_format=True)
     return uid
-
-
-def lps_affine(info):
-    d = np.asarray(info["direction"], float)
-    a = np.zeros((3, 4))
-    a[:, :3] = d * np.asarray(info["spacing"], float)[None, :]
-    a[:, 3] = info["origin"]
-    return a
 
 
 def fovea_read(folder, *extra):
@@ -210,5 +190,4 @@ for name, (folder, message) in bad.items():
     check(r.returncode == 1 and len(lines) == 1 and lines[0].startswith("resample-iso: " + folder) and message in lines[0]
           and not os.path.exists(out), f"{name}: one line naming the folder and '{message}', exit 1, no output ({r.returncode}: {lines[:2]})")
 
-print(f"{len(failures)} failures")
-sys.exit(1 if failures else 0)
+finish()

@@ -14,25 +14,12 @@ import json
 import os
 import shutil
 import struct
-import subprocess
-import sys
 
 import nibabel as nib
 import nrrd
 import numpy as np
 
-BIN, DATA, WORK = sys.argv[1:4]
-failures = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
-
-
-def run(*args):
-    return subprocess.run([os.path.join(BIN, args[0]), *args[1:]], capture_output=True, text=True)
+from format_checks import DATA, WORK, check, finish, lps_affine, run
 
 
 LPS = np.diag([-1.0, -1.0, 1.0])
@@ -49,16 +36,6 @@ def lps_affine_of_nrrd(header):
 def ras4(lps34):
     a = np.eye(4)
     a[:3, :] = LPS @ lps34
-    return a
-
-
-def fovea_lps_affine(info):
-    """volume-info --json -> the 3x4 LPS affine."""
-    d = np.asarray(info["direction"], dtype=float)  # rows of the direction matrix
-    sp = np.asarray(info["spacing"], dtype=float)
-    a = np.zeros((3, 4))
-    a[:, :3] = d * sp[None, :]
-    a[:, 3] = info["origin"]
     return a
 
 
@@ -142,7 +119,7 @@ for name, (data, lps) in volumes.items():
         check(info is not None, f"{name} {case}: fovea reads it ({stderr})")
         if info is None:
             continue
-        got = fovea_lps_affine(info)
+        got = lps_affine(info)
         if case == "sheared-sform.nii.gz":
             # nibabel keeps the shear, which fovea's grid cannot hold: fovea takes the qform and says so.
             q_lps = LPS @ loaded.header.get_qform()[:3, :]
@@ -255,5 +232,4 @@ for file, (content, message) in hostile.items():
           and not os.path.exists(out), f"hostile {file}: one line naming the file and '{message}', exit 1, no output "
           f"({r.returncode}: {lines[:2]})")
 
-print(f"{len(failures)} failures")
-sys.exit(1 if failures else 0)
+finish()

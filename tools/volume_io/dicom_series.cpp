@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "tools/common/errors.hpp"
+#include "tools/volume_io/library_chatter.hpp"
 
 namespace fovea::io::dicom {
 namespace {
@@ -49,22 +50,6 @@ std::string short_text(double v) {
     out << v;
     return out.str();
 }
-
-// ITK's GDCM readers print to std::cerr and std::cout: kept off the one-line error rule.
-class Quiet {
-public:
-    Quiet() : cerr_(std::cerr.rdbuf(sink_.rdbuf())), cout_(std::cout.rdbuf(sink_.rdbuf())) {}
-    ~Quiet() {
-        std::cerr.rdbuf(cerr_);
-        std::cout.rdbuf(cout_);
-    }
-    Quiet(const Quiet&) = delete;
-    Quiet& operator=(const Quiet&) = delete;
-
-private:
-    std::ostringstream sink_;
-    std::streambuf *cerr_, *cout_;
-};
 
 std::string one_line(const itk::ExceptionObject& e) {
     std::string d = e.GetDescription();
@@ -193,7 +178,7 @@ itk::GDCMSeriesFileNames::Pointer series_names(const std::string& folder) {
 }  // namespace
 
 std::vector<SeriesSummary> list_series(const std::string& folder) {
-    Quiet quiet;
+    LibraryChatter quiet;  // GDCM prints to std::cerr and std::cout
     std::vector<SeriesSummary> out;
     try {
         auto names = series_names(folder);
@@ -237,7 +222,7 @@ Series open_series(const std::string& folder, const std::string& uid) {
                     (s.description.empty() ? "" : ", \"" + s.description + "\"") + ")";
         throw InputError(folder, std::to_string(all.size()) + " DICOM series; choose one with --series UID: " + list);
     }
-    Quiet quiet;
+    LibraryChatter quiet;  // GDCM prints to std::cerr and std::cout
     std::vector<SliceHeader> slices;
     const auto names = series_names(folder);  // owns the file lists
     for (const std::string& uid_as_listed : names->GetSeriesUIDs())
@@ -323,7 +308,7 @@ Series open_series(const std::string& folder, const std::string& uid) {
 
 void read_series(const std::string& folder, const Series& s, float* out) {
     using Image = itk::Image<float, 3>;
-    Quiet quiet;
+    LibraryChatter quiet;  // GDCM prints to std::cerr and std::cout
     auto reader = itk::ImageSeriesReader<Image>::New();
     auto io = itk::GDCMImageIO::New();
     reader->SetImageIO(io);

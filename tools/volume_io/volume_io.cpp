@@ -25,6 +25,7 @@
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
 #include "tools/volume_io/itk_geometry.hpp"
+#include "tools/volume_io/library_chatter.hpp"
 #include "tools/common/tool.hpp"
 #include "tools/volume_io/dicom_series.hpp"
 #include "tools/volume_io/metaimage_header.hpp"
@@ -102,26 +103,6 @@ Metadata string_entries(const itk::MetaDataDictionary& dict, bool nifti) {
     }
     return out;
 }
-
-// MetaIO reports problems (and some read failures) only on std::cerr or
-// std::cout, which would break the one-line error rule and stdout pipes:
-// the guard keeps what it says, so callers can turn it into an error.
-class LibraryChatter {
-public:
-    LibraryChatter() : saved_cerr_(std::cerr.rdbuf(text_.rdbuf())), saved_cout_(std::cout.rdbuf(text_.rdbuf())) {}
-    ~LibraryChatter() {
-        std::cerr.rdbuf(saved_cerr_);
-        std::cout.rdbuf(saved_cout_);
-    }
-    LibraryChatter(const LibraryChatter&) = delete;
-    LibraryChatter& operator=(const LibraryChatter&) = delete;
-    std::string text() const { return text_.str(); }
-
-private:
-    std::ostringstream text_;
-    std::streambuf* saved_cerr_;
-    std::streambuf* saved_cout_;
-};
 
 // Header sniffing for '-': NRRD starts with "NRRD", anything else is tried as MetaImage.
 std::string stdin_extension_guess() {
