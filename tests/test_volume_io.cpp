@@ -158,6 +158,9 @@ TEST_CASE("unsupported and broken files fail with InputError naming the file", "
          "samples, more than the 10 bytes of ascii data can hold"},
         {write("huge-gzip.nrrd", nrrd_head.substr(0, nrrd_head.find("encoding")) + "sizes: 1000 1000 1000\nencoding: gzip\nendian: little\n\nxxxx"),
          "more than the 4 bytes of gzip data can hold"},
+        // teem formats an unparseable field line into a 1025-byte buffer; a longer one aborted the process (fuzzing).
+        {write("long-line.nhdr", "NRRD0004\ntyp" + std::string(1300, 'x') + "\nsizes: 2 2 2\nencoding: raw\n\n"),
+         "a field line of 1303 characters"},
         // Three sizes whose product wraps around in 64 bits (teem refuses it itself).
         {write("wrap.nrrd", nrrd_head + "sizes: 4294967296 4294967296 2\n\n0123"), "too large"},
         {write("huge-gzip.mha", "ObjectType = Image\nNDims = 3\nDimSize = 1000 1000 1000\nElementType = MET_FLOAT\n"

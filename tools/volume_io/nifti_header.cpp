@@ -230,6 +230,17 @@ Header read_header(const std::string& path) {
     for (std::size_t offset = 280; offset < 328; offset += 4)
         if (!std::isfinite(f.at<float>(offset)))
             throw HeaderError("a non-finite number in the header's sform (byte " + std::to_string(offset) + ")");
+    // ITK's reader runs an SVD on these, which takes minutes on values near float's limits (found by fuzzing): a
+    // quaternion's (b, c, d) lies in the unit ball, and no grid spans more than 10 km.
+    for (std::size_t offset : {256u, 260u, 264u})
+        if (std::abs(f.at<float>(offset)) > 1.0f + 1e-6f)
+            throw HeaderError("a quaternion component outside [-1, 1] (byte " + std::to_string(offset) + ")");
+    for (std::size_t offset : {80u, 84u, 88u, 268u, 272u, 276u})
+        if (std::abs(f.at<float>(offset)) > 1e7f)
+            throw HeaderError("an absurd spacing or offset in the header's geometry (byte " + std::to_string(offset) + ")");
+    for (std::size_t offset = 280; offset < 328; offset += 4)
+        if (std::abs(f.at<float>(offset)) > 1e7f)
+            throw HeaderError("an absurd value in the header's sform (byte " + std::to_string(offset) + ")");
     const double qfac = h.pixdim[0] < 0 ? -1.0 : 1.0;  // 0 counts as 1 (NIfTI-1 standard)
     const std::array<double, 3> zooms{h.pixdim[1], h.pixdim[2], h.pixdim[3]};
     h.qform = qform_affine(f.at<float>(256), f.at<float>(260), f.at<float>(264), qfac, zooms,

@@ -147,6 +147,8 @@ struct OpenedIO {
 // NRRD header checks made before ITK sees the file. Teem (ITK's NRRD reader)
 // leaks on some error paths (found by fuzzing): a per-axis field before
 // "dimension", a second "dimension". Such headers are refused here instead.
+constexpr std::size_t max_nrrd_field_line = 900;
+
 std::string nrrd_header_problem(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     std::string line;
@@ -157,6 +159,11 @@ std::string nrrd_header_problem(const std::string& path) {
     for (int n = 0; n < 4096 && std::getline(in, line); ++n) {
         if (line.empty() || line == "\r") break;
         if (line[0] == '#' || line.find(":=") != std::string::npos) continue;
+        // teem formats a line it cannot parse into a fixed 1025-byte error buffer (biffMsgAddVL): a longer field
+        // line overflows it and glibc aborts the process (found by fuzzing). Real field lines are far shorter.
+        if (line.size() > max_nrrd_field_line)
+            return "NRRD header: a field line of " + std::to_string(line.size()) + " characters (at most " +
+                   std::to_string(max_nrrd_field_line) + ")";
         const auto colon = line.find(':');
         if (colon == std::string::npos) continue;
         const std::string field = line.substr(0, colon);
