@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "tools/common/errors.hpp"
+#include "tools/volume_io/itk_readers.hpp"
 #include "tools/volume_io/library_chatter.hpp"
 
 namespace fovea::io::dicom {
@@ -51,26 +52,7 @@ std::string short_text(double v) {
     return out.str();
 }
 
-std::string one_line(const itk::ExceptionObject& e) {
-    std::string d = e.GetDescription();
-    d = d.substr(0, d.find('\n'));
-    return trimmed(d);
-}
 
-std::optional<PixelType> pixel_type_of(itk::IOComponentEnum c) {
-    using C = itk::IOComponentEnum;
-    switch (c) {
-        case C::UCHAR: return PixelType::uint8;
-        case C::CHAR: return PixelType::int8;
-        case C::USHORT: return PixelType::uint16;
-        case C::SHORT: return PixelType::int16;
-        case C::UINT: return PixelType::uint32;
-        case C::INT: return PixelType::int32;
-        case C::FLOAT: return PixelType::float32;
-        case C::DOUBLE: return PixelType::float64;
-        default: return std::nullopt;
-    }
-}
 
 // (0002,0010) from a Part 10 file's meta group (explicit VR little endian after "DICM" at byte 128), which
 // GDCMImageIO's dictionary leaves out; empty when the file has no such header.
@@ -115,7 +97,7 @@ SliceHeader read_slice_header(const std::string& folder, const std::string& file
     try {
         io->ReadImageInformation();
     } catch (const itk::ExceptionObject& e) {
-        throw InputError(folder, file + ": not a readable DICOM image (" + one_line(e) + ")");
+        throw InputError(folder, file + ": not a readable DICOM image (" + itk_reason(e) + ")");
     }
     const auto tag = [&](const char* key) {
         std::string v;
@@ -200,7 +182,7 @@ std::vector<SeriesSummary> list_series(const std::string& folder) {
             out.push_back(s);
         }
     } catch (const itk::ExceptionObject& e) {
-        throw InputError(folder, "cannot list the DICOM series: " + one_line(e));
+        throw InputError(folder, "cannot list the DICOM series: " + itk_reason(e));
     }
     return out;
 }
@@ -316,7 +298,7 @@ void read_series(const std::string& folder, const Series& s, float* out) {
     try {
         reader->Update();
     } catch (const itk::ExceptionObject& e) {
-        throw InputError(folder, "cannot read the series' pixel data: " + one_line(e));
+        throw InputError(folder, "cannot read the series' pixel data: " + itk_reason(e));
     }
     const Image* image = reader->GetOutput();
     const auto size = image->GetLargestPossibleRegion().GetSize();

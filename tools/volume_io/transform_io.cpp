@@ -20,6 +20,7 @@
 #include <itkTransformFileWriter.h>
 
 #include "tools/common/errors.hpp"
+#include "tools/volume_io/itk_readers.hpp"
 #include "tools/common/files.hpp"
 
 namespace fovea::io {
@@ -27,16 +28,6 @@ namespace {
 
 using Transform3 = itk::Transform<double, 3, 3>;
 using Composite3 = itk::CompositeTransform<double, 3>;
-
-std::string one_line(const itk::ExceptionObject& e) {
-    std::string text = e.GetDescription();
-    text = std::regex_replace(text, std::regex(R"((itk::ERROR|ITK ERROR): \w+\(0x[0-9a-fA-F]+\): )"), "");
-    for (char& c : text)
-        if (c == '\n' || c == '\t') c = ' ';
-    text.erase(std::unique(text.begin(), text.end(), [](char a, char b) { return a == ' ' && b == ' '; }), text.end());
-    while (!text.empty() && text.back() == ' ') text.pop_back();
-    return text;
-}
 
 std::string describe(const itk::TransformBaseTemplate<double>* t) {
     std::string name = t->GetNameOfClass();
@@ -158,7 +149,7 @@ LoadedTransform read_affine_transform(const std::string& path) {
     try {
         reader->Update();
     } catch (const itk::ExceptionObject& e) {
-        throw InputError(path, "not a readable ITK transform file: " + one_line(e));
+        throw InputError(path, "not a readable ITK transform file: " + itk_reason(e));
     } catch (const std::exception& e) {
         // ITK's text reader lets std::out_of_range through on odd type names (found by fuzzing).
         throw InputError(path, std::string("not a readable ITK transform file: ") + e.what());
@@ -195,7 +186,7 @@ void write_affine_transform(const AffineTransform& t, const std::string& path) {
     try {
         writer->Update();
     } catch (const itk::ExceptionObject& e) {
-        throw InputError(path, "write failed: " + one_line(e));
+        throw InputError(path, "write failed: " + itk_reason(e));
     }
     pending.commit();
 }

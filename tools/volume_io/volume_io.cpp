@@ -25,6 +25,7 @@
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
 #include "tools/volume_io/itk_geometry.hpp"
+#include "tools/volume_io/itk_readers.hpp"
 #include "tools/volume_io/library_chatter.hpp"
 #include "tools/common/tool.hpp"
 #include "tools/volume_io/dicom_series.hpp"
@@ -36,40 +37,6 @@ namespace {
 
 using Image3 = itk::Image<float, 3>;
 
-// ITK's descriptions span several lines and repeat the location, and teem's
-// carry a whole call trace: keep the innermost reason.
-std::string one_line(const itk::ExceptionObject& e) {
-    std::string text = e.GetDescription();
-    if (const auto last = text.rfind("[nrrd] "); last != std::string::npos) {
-        text = text.substr(last + 7);
-        if (const auto colon = text.find(": "); colon != std::string::npos && text.find(' ') > colon) text = text.substr(colon + 2);
-    }
-    text = std::regex_replace(text, std::regex(R"((itk::ERROR|ITK ERROR): \w+\(0x[0-9a-fA-F]+\): )"), "");
-    std::replace(text.begin(), text.end(), '\n', ' ');
-    std::replace(text.begin(), text.end(), '\t', ' ');
-    text.erase(std::unique(text.begin(), text.end(), [](char a, char b) { return a == ' ' && b == ' '; }), text.end());
-    while (!text.empty() && text.back() == ' ') text.pop_back();
-    return text;
-}
-
-std::optional<PixelType> from_itk(itk::IOComponentEnum c) {
-    using C = itk::IOComponentEnum;
-    switch (c) {
-        case C::UCHAR: return PixelType::uint8;
-        case C::CHAR: return PixelType::int8;
-        case C::USHORT: return PixelType::uint16;
-        case C::SHORT: return PixelType::int16;
-        case C::UINT: return PixelType::uint32;
-        case C::INT: return PixelType::int32;
-        case C::ULONG: return sizeof(unsigned long) == 8 ? PixelType::uint64 : PixelType::uint32;
-        case C::LONG: return sizeof(long) == 8 ? PixelType::int64 : PixelType::int32;
-        case C::ULONGLONG: return PixelType::uint64;
-        case C::LONGLONG: return PixelType::int64;
-        case C::FLOAT: return PixelType::float32;
-        case C::DOUBLE: return PixelType::float64;
-        default: return std::nullopt;
-    }
-}
 
 // Keys the formats write themselves; copying them would fight the writer.
 bool is_format_key(const std::string& key) {
@@ -284,7 +251,7 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     } catch (const itk::ExceptionObject& e) {
         // MetaIO's own first complaint says more than ITK's "cannot be read".
         const std::string said = chatter.text();
-        const std::string reason = said.empty() ? one_line(e) : said.substr(0, said.find('\n'));
+        const std::string reason = said.empty() ? itk_reason(e) : said.substr(0, said.find('\n'));
         throw InputError(shown_name, "unreadable header: " + reason);
     } catch (const std::exception& e) {
         throw InputError(shown_name, std::string("unreadable header: ") + e.what());
@@ -301,7 +268,7 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
         throw InputError(shown_name, "unsupported pixel type " + itk::ImageIOBase::GetPixelTypeAsString(io->GetPixelType()) +
                                          " with " + std::to_string(io->GetNumberOfComponents()) +
                                          " components (only scalar volumes are supported)");
-    const auto type = from_itk(io->GetComponentType());
+    const auto type = pixel_type_of(io->GetComponentType());
     if (!type)
         throw InputError(shown_name, "unsupported component type " +
                                          itk::ImageIOBase::GetComponentTypeAsString(io->GetComponentType()));
@@ -360,7 +327,7 @@ LoadedVolume read_from(const std::string& shown_name, const std::string& path, d
     try {
         reader->Update();
     } catch (const itk::ExceptionObject& e) {
-        throw InputError(shown_name, "cannot read the sample data: " + one_line(e));
+        throw InputError(shown_name, "cannot read the sample data: " + itk_reason(e));
     } catch (const std::exception& e) {
         // MetaIO lets std::length_error and friends through on garbage headers (found by fuzzing).
         throw InputError(shown_name, std::string("cannot read the sample data: ") + e.what());
@@ -439,12 +406,45 @@ std::size_t write_as(const Volume& v, const std::string& shown_name, const std::
         if (errno == ENOSPC) throw InputError(shown_name, "write failed: no space left on the device");
         if (errno == EFBIG) throw InputError(shown_name, "write failed: the file would exceed the file-size limit (ulimit -f)");
         if (errno == EDQUOT) throw InputError(shown_name, "write failed: disk quota exceeded");
-        throw InputError(shown_name, "write failed: " + one_line(e));
+        throw InputError(shown_name, "write failed: " + itk_reason(e));
     }
     return clamped;
 }
 
 }  // namespace
+
+std::string itk_reason(const itk::ExceptionObject& e) {
+    std::string text = e.GetDescription();
+    if (const auto last = text.rfind("[nrrd] "); last != std::string::npos) {
+        text = text.substr(last + 7);
+        if (const auto colon = text.find(": "); colon != std::string::npos && text.find(' ') > colon) text = text.substr(colon + 2);
+    }
+    text = std::regex_replace(text, std::regex(R"((itk::ERROR|ITK ERROR): \w+\(0x[0-9a-fA-F]+\): )"), "");
+    std::replace(text.begin(), text.end(), '\n', ' ');
+    std::replace(text.begin(), text.end(), '\t', ' ');
+    text.erase(std::unique(text.begin(), text.end(), [](char a, char b) { return a == ' ' && b == ' '; }), text.end());
+    while (!text.empty() && text.back() == ' ') text.pop_back();
+    return text;
+}
+
+std::optional<PixelType> pixel_type_of(itk::IOComponentEnum c) {
+    using C = itk::IOComponentEnum;
+    switch (c) {
+        case C::UCHAR: return PixelType::uint8;
+        case C::CHAR: return PixelType::int8;
+        case C::USHORT: return PixelType::uint16;
+        case C::SHORT: return PixelType::int16;
+        case C::UINT: return PixelType::uint32;
+        case C::INT: return PixelType::int32;
+        case C::ULONG: return sizeof(unsigned long) == 8 ? PixelType::uint64 : PixelType::uint32;
+        case C::LONG: return sizeof(long) == 8 ? PixelType::int64 : PixelType::int32;
+        case C::ULONGLONG: return PixelType::uint64;
+        case C::LONGLONG: return PixelType::int64;
+        case C::FLOAT: return PixelType::float32;
+        case C::DOUBLE: return PixelType::float64;
+        default: return std::nullopt;
+    }
+}
 
 const char* pixel_type_name(PixelType t) {
     switch (t) {
