@@ -11,6 +11,7 @@
 // std::complex still zeroes itself (its default constructor does).
 #include <cstddef>
 #include <new>
+#include <sys/mman.h>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -25,10 +26,20 @@ struct AlignedAllocator {
     AlignedAllocator() noexcept = default;
     template <class U>
     AlignedAllocator(const AlignedAllocator<U>&) noexcept {}
+    // Volumes (large buffers) sit on 2 MiB boundaries and ask for transparent huge pages: first touching a
+    // fresh 28 MB volume otherwise costs 7000 page faults, a third of reading an int16 file (measured with
+    // perf). Where THP is off the advice is ignored.
     T* allocate(std::size_t n) {
-        return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{simd_alignment}));
+        const std::size_t bytes = n * sizeof(T);
+        if (bytes < huge_threshold) return static_cast<T*>(::operator new(bytes, std::align_val_t{simd_alignment}));
+        void* p = ::operator new(bytes, std::align_val_t{huge_page});
+        ::madvise(p, bytes / huge_page * huge_page, MADV_HUGEPAGE);
+        return static_cast<T*>(p);
     }
-    void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, std::align_val_t{simd_alignment}); }
+    void deallocate(T* p, std::size_t n) noexcept {
+        ::operator delete(p, std::align_val_t{n * sizeof(T) < huge_threshold ? simd_alignment : huge_page});
+    }
+    static constexpr std::size_t huge_page = std::size_t(2) << 20, huge_threshold = std::size_t(4) << 20;
     template <class U>
     void construct(U* p) noexcept(std::is_nothrow_default_constructible_v<U>) { ::new (static_cast<void*>(p)) U; }
     template <class U, class... Args>

@@ -54,7 +54,7 @@ Geometry input_geometry(const InputSource& input) {
 Volume load_input(const InputSource& input, const RunSettings& settings, json& reports) {
     if (!input.path.empty()) {
         auto start = clock_type::now();
-        Volume v = std::move(io::read_volume(input.path).volume);
+        Volume v = std::move(io::read_volume(input.path, 0.0, settings.threads).volume);
         reports.push_back({{"step", "input"}, {"path", input.path}, {"seconds", seconds_since(start)}});
         return v;
     }
@@ -472,7 +472,7 @@ std::string shell_quoted(const std::string& arg) {
 
 std::string snakemake_workflow(const PipelineSpec& spec, const std::string& executable, const std::vector<std::string>& spec_args) {
     std::string base;
-    for (const auto& a : spec_args) base += " " + shell_quoted(a);
+    for (const auto& a : spec_args) base.append(" ").append(shell_quoted(a));  // (not " " + ...: gcc 12 -O3 warns falsely, -Wrestrict)
     std::string rules, all;
     for (std::size_t i = 0; i < spec.inputs.size(); ++i) {
         const InputSource& input = spec.inputs[i];

@@ -390,6 +390,11 @@ json param_schema(const cli::Param& p) {
     const auto number_type = p.json_type.rfind("integer", 0) == 0 ? "integer" : "number";
     if (p.json_type == "boolean") {
         s = {{"type", "boolean"}};
+    } else if (p.json_type == "boolean-or-integer") {
+        json level{{"type", "integer"}};
+        if (p.min_value) level["minimum"] = *p.min_value;
+        if (p.max_value) level["maximum"] = *p.max_value;
+        s = {{"oneOf", json::array({json{{"type", "boolean"}}, level})}};
     } else if (p.json_type == "integer" || p.json_type == "number") {
         s = {{"type", number_type}};
         if (p.min_value) s["minimum"] = *p.min_value;

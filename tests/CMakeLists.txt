@@ -41,9 +41,10 @@ add_executable(fovea_format_tests test_wavelet_stream.cpp test_spectrum_cache.cp
 target_link_libraries(fovea_format_tests PRIVATE fovea_projection_tools Catch2::Catch2WithMain)
 catch_discover_tests(fovea_format_tests TEST_PREFIX "format: " PROPERTIES LABELS format)
 
-add_executable(fovea_io_tests test_volume_io.cpp)
+add_executable(fovea_io_tests test_volume_io.cpp test_deflate_codec.cpp)
 target_compile_definitions(fovea_io_tests PRIVATE FOVEA_TEST_DATA="${FOVEA_TEST_DATA}")
-target_link_libraries(fovea_io_tests PRIVATE fovea_volume_io Catch2::Catch2WithMain)
+find_package(ZLIB REQUIRED)
+target_link_libraries(fovea_io_tests PRIVATE fovea_volume_io ZLIB::ZLIB Catch2::Catch2WithMain)
 catch_discover_tests(fovea_io_tests TEST_PREFIX "io: " PROPERTIES LABELS io)
 
 pkg_check_modules(OIIO_TESTS REQUIRED IMPORTED_TARGET OpenImageIO)

@@ -319,6 +319,14 @@ add_test(NAME "nifti: reads and writes what nibabel reads and writes (real volum
 set_tests_properties("nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
   PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
   RESOURCE_LOCK python-check-venv)
+# Compressed outputs (issue 20): one standard stream that SimpleITK, pynrrd, nibabel, zlib and gunzip read
+# bit-exact in every format, type and level; SimpleITK's compressed files read by fovea; corrupt files refused.
+add_test(NAME "compress: every compressed output reads bit-exact in SimpleITK, pynrrd, nibabel, zlib and gunzip"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv compressed_readers.py
+          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/compressed-readers)
+set_tests_properties("compress: every compressed output reads bit-exact in SimpleITK, pynrrd, nibabel, zlib and gunzip"
+  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
+  RESOURCE_LOCK python-check-venv)
 # DICOM series folders made with pydicom from the real oblique MR, against dcm2niix (issue 19): sorting, rescale,
 # RLE, --series, and the refusals (missing slice, tilt, mixed sizes, short pixels, not DICOM, empty).
 add_test(NAME "dicom: series folders read as written and as dcm2niix reads them; broken series refused"

@@ -13,8 +13,9 @@ fail() { echo "FAIL: $*"; exit 1; }
 "$bin/fovea-phantom" head --size 128 --supersample 1 -o in.nrrd --quiet
 before=$(sha256sum in.nrrd)
 
-# SIGKILL once the write has started (its temporary folder exists); 256^3 floats gzip for about a second.
-"$bin/resample-iso" in.nrrd --factor 2 --compress --quiet -o out.nrrd &
+# SIGKILL once the write has started (its temporary folder exists); 256^3 floats at the smallest level on one
+# thread take about half a second to deflate (the default level on two threads: 0.1 s).
+"$bin/resample-iso" in.nrrd --factor 2 --compress=3 --threads 1 --quiet -o out.nrrd &
 pid=$!
 for _ in $(seq 1 3000); do
   ls -d .fovea-tmp-out.nrrd-* >/dev/null 2>&1 && break
@@ -28,6 +29,17 @@ ls -d .fovea-tmp-out.nrrd-* >/dev/null 2>&1 || fail "expected the killed run's t
 "$bin/resample-iso" in.nrrd --factor 1.5 --quiet -o out.nrrd
 [ -s out.nrrd ] || fail "the next run did not write"
 ! ls -d .fovea-tmp-* >/dev/null 2>&1 || fail "the killed run's temporary folder was not cleaned up"
+
+# A compressed write past a file-size limit, in every format (fovea's own writers, issue 20): the same.
+for out in big.nrrd big.nhdr big.mha big.mhd big.nii.gz; do
+  set +e
+  err=$( (ulimit -f 512; "$bin/resample-iso" in.nrrd --factor 2 --compress -o "$out") 2>&1 >/dev/null ); rc=$?
+  set -e
+  [ $rc -eq 1 ] || fail "a compressed $out past ulimit -f exited $rc: $err"
+  [ "$(printf '%s\n' "$err" | wc -l)" -eq 1 ] || fail "$out: expected one line on stderr, got: $err"
+  printf '%s' "$err" | grep -q "$out: write failed: the file would exceed the file-size limit" || fail "$out: unclear error: $err"
+  [ -z "$(ls -A | grep -v '^in.nrrd$' | grep -v '^out.nrrd$')" ] || fail "$out: a failed compressed write left $(ls -A)"
+done
 
 # A file-size limit: one line, exit 1, no output, no temporary files.
 set +e

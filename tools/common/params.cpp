@@ -129,6 +129,32 @@ struct Traits<int> {
 };
 
 template <>
+struct Traits<OptionalLevel> {
+    static OptionalLevel from_text(const Param& p, const std::string& t) {
+        if (t.empty() || t == "true") return {true, parse_int(p.implicit_value)};
+        if (t == "false") return {false, parse_int(p.implicit_value)};
+        int v = 0;
+        try {
+            v = parse_int(t);
+        } catch (const BadValue&) {
+            // "--compress input.nrrd": the flag took the next word as its level.
+            throw BadValue{"expected a level, got '" + t + "' (give a level as --" + p.name + "=LEVEL, or put --" + p.name +
+                           " after the positional arguments)"};
+        }
+        check_range(p, v);
+        return {true, v};
+    }
+    static OptionalLevel from_json(const Param& p, const json& j) {
+        if (j.is_boolean()) return {j.get<bool>(), parse_int(p.implicit_value)};
+        if (!j.is_number_integer()) throw BadValue{"expected true, false or a level"};
+        const int v = json_int(j);
+        check_range(p, v);
+        return {true, v};
+    }
+    static json to_json(const OptionalLevel& v) { return v.on ? json(v.level) : json(false); }
+};
+
+template <>
 struct Traits<double> {
     static double from_text(const Param& p, const std::string& t) {
         const double v = parse_double(t);
@@ -251,13 +277,16 @@ Param& ParamTable::add(std::string name, T& field, std::string help) {
     p.name = std::move(name);
     p.help = std::move(help);
     p.is_flag = std::is_same_v<T, bool>;
+    if constexpr (std::is_same_v<T, OptionalLevel>) p.implicit_value = std::to_string(field.level);
     if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::optional<int>>) p.value_name = "INT";
     else if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::optional<double>>) p.value_name = "NUMBER";
     else if constexpr (std::is_same_v<T, std::vector<double>>) p.value_name = "N[,N...]";
     else if constexpr (std::is_same_v<T, std::vector<int>>) p.value_name = "INT[,INT...]";
+    else if constexpr (std::is_same_v<T, OptionalLevel>) p.value_name = "[=LEVEL]";
     else if constexpr (!std::is_same_v<T, bool>) p.value_name = "TEXT";
-    p.default_text = p.is_flag ? std::string() : default_text_of(Traits<T>::to_json(field));
+    p.default_text = p.is_flag || !p.implicit_value.empty() ? std::string() : default_text_of(Traits<T>::to_json(field));
     if constexpr (std::is_same_v<T, bool>) p.json_type = "boolean";
+    else if constexpr (std::is_same_v<T, OptionalLevel>) p.json_type = "boolean-or-integer";
     else if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::optional<int>>) p.json_type = "integer";
     else if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::optional<double>>) p.json_type = "number";
     else if constexpr (std::is_same_v<T, std::vector<double>>) p.json_type = "number-list";
@@ -281,6 +310,7 @@ Param& ParamTable::add(std::string name, T& field, std::string help) {
 }
 
 template Param& ParamTable::add(std::string, bool&, std::string);
+template Param& ParamTable::add(std::string, OptionalLevel&, std::string);
 template Param& ParamTable::add(std::string, int&, std::string);
 template Param& ParamTable::add(std::string, double&, std::string);
 template Param& ParamTable::add(std::string, std::string&, std::string);

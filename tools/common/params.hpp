@@ -15,6 +15,13 @@ namespace fovea::cli {
 
 enum class ParamRole { option, positional, input, output };
 
+// A flag that may carry a level ("--compress" or "--compress=3"; in JSON false, true or a level). Given alone
+// it takes the level the field held when it was added to a table.
+struct OptionalLevel {
+    bool on = false;
+    int level = 0;
+};
+
 struct Param {
     std::string name;  // long option without dashes; JSON key
     std::string help;
@@ -34,6 +41,8 @@ struct Param {
     std::function<void(Param& self, const nlohmann::json&)> set_from_json;
     std::function<nlohmann::json()> value_json;
     std::string default_text;
+    // OptionalLevel only: the level taken when the flag comes without one.
+    std::string implicit_value;
     // The JSON Schema type of the bound field: "boolean", "integer", "number",
     // "string", "number-list" or "integer-list" (a list also accepts one value).
     std::string json_type;
@@ -50,7 +59,7 @@ struct Param {
 
 class ParamTable {
 public:
-    // Supported field types: bool (a flag), int, double, std::string,
+    // Supported field types: bool (a flag), OptionalLevel, int, double, std::string,
     // std::vector<double>, std::vector<int>, std::optional of int/double/string.
     template <class T>
     Param& add(std::string name, T& field, std::string help);

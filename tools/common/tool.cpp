@@ -58,6 +58,7 @@ void bind_param(CLI::App& app, cli::Param& p) {
     auto* option = app.add_option_function<std::string>(
         flag_names, [&p](const std::string& text) { p.set_from_text(p, text); }, help);
     option->type_name(p.value_name);
+    if (!p.implicit_value.empty()) option->expected(0, 1);
     if (p.required) option->required();
 }
 

@@ -258,6 +258,7 @@ private:
                 if (w.size() != 1 || (!truth.count(w[0]) && !falsity.count(w[0]))) fail("MetaImage " + key + " must be True or False");
                 const bool v = truth.count(w[0]) > 0;
                 if (key == "CompressedData") header_.compressed = v;
+                if (key == "BinaryDataByteOrderMSB" || key == "ElementByteOrderMSB") header_.msb = v;
                 if (key == "BinaryData" && !v) fail("MetaImage ASCII sample data (BinaryData = False) are not supported");
                 break;
             }

@@ -25,6 +25,7 @@ struct Header {
     std::string element_type;            // MET_UCHAR ... MET_DOUBLE
     int channels = 1;                    // ElementNumberOfChannels
     bool compressed = false;             // CompressedData
+    bool msb = false;                    // BinaryDataByteOrderMSB / ElementByteOrderMSB: big-endian samples
     std::optional<std::uint64_t> compressed_size;
     std::int64_t header_size = 0;  // HeaderSize: bytes to skip in a data file, -1 = data at its end
     std::string data_file;         // "LOCAL" or a file name relative to the header

@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <itkImage.h>
 #include <itkImageFileReader.h>
-#include <itkImageFileWriter.h>
 #include <itkImageIOFactory.h>
 #include <itkMetaDataObject.h>
 
@@ -31,6 +30,8 @@
 #include "tools/volume_io/dicom_series.hpp"
 #include "tools/volume_io/metaimage_header.hpp"
 #include "tools/volume_io/nifti_header.hpp"
+#include "tools/volume_io/payload_reader.hpp"
+#include "tools/volume_io/volume_writer.hpp"
 
 namespace fovea::io {
 namespace {
@@ -109,6 +110,7 @@ std::string metaimage_data_problem(const std::string& path, const metaimage::Hea
 struct OpenedIO {
     itk::ImageIOBase::Pointer io;
     VolumeFileInfo info;
+    std::optional<PayloadSource> payload = std::nullopt;  // where fovea reads the samples itself; empty: ITK reads them
 };
 
 // NRRD header checks made before ITK sees the file. Teem (ITK's NRRD reader)
@@ -148,16 +150,6 @@ std::string nrrd_header_problem(const std::string& path) {
 // In double: the product of three absurd sizes would wrap around in std::size_t.
 double declared_samples(const Geometry& g) { return double(g.size[0]) * double(g.size[1]) * double(g.size[2]); }
 
-std::size_t component_bytes(PixelType t) {
-    switch (t) {
-        case PixelType::uint8: case PixelType::int8: return 1;
-        case PixelType::uint16: case PixelType::int16: return 2;
-        case PixelType::uint32: case PixelType::int32: case PixelType::float32: return 4;
-        case PixelType::uint64: case PixelType::int64: case PixelType::float64: return 8;
-    }
-    return 8;
-}
-
 // Whether a NRRD's data (attached, or one detached file) can hold the samples its header declares, before
 // anything is allocated for them: a header claiming 2.9e16 samples in a 92-byte file (found by fuzzing) is
 // refused here, not by a failed allocation. bzip2 and lists of data files are not bounded here (the memory
@@ -192,7 +184,7 @@ std::string nrrd_data_problem(const std::string& path, const VolumeFileInfo& inf
         if (ec) return {};  // teem names the missing file itself
     }
     const double samples = declared_samples(info.geometry);
-    const double bytes = samples * double(component_bytes(info.pixel_type));
+    const double bytes = samples * double(pixel_type_bytes(info.pixel_type));
     // The fewest bytes that can hold them in this encoding; any other name (teem refuses bzip2 here) is held to
     // deflate's bound.
     double needed = bytes / double(deflate_max_ratio);
@@ -226,21 +218,115 @@ std::optional<metaimage::Header> checked_metaimage_header(const std::string& sho
 }
 
 // NIfTI headers go through fovea's reader (nifti_header.hpp says why) before ITK's; the grid is nibabel's choice.
-std::optional<nifti::GeometryChoice> checked_nifti_geometry(const std::string& shown_name, const std::string& path) {
+struct CheckedNifti {
+    nifti::Header header;
+    nifti::GeometryChoice geometry;
+};
+
+std::optional<CheckedNifti> checked_nifti(const std::string& shown_name, const std::string& path) {
     if (!nifti::is_nifti_path(path)) return std::nullopt;
     try {
         const nifti::Header header = nifti::read_header(path);
         if (const std::string problem = nifti::data_problem(path, header); !problem.empty()) throw InputError(shown_name, problem);
-        return nifti::choose_geometry(header);
+        return CheckedNifti{header, nifti::choose_geometry(header)};
     } catch (const nifti::HeaderError& e) {
         throw InputError(shown_name, e.what());
     }
 }
 
+// Where a NRRD's samples are, when they are one raw or gzip stream fovea reads itself (payload_reader.hpp);
+// empty for what teem reads better (ASCII, hex, bzip2, skipped lines or bytes, lists of data files).
+std::optional<PayloadSource> nrrd_payload(const std::string& path, PixelType type) {
+    std::ifstream in(path, std::ios::binary);
+    std::string line, encoding = "raw", endian = "little", data_file;
+    if (!std::getline(in, line) || line.rfind("NRRD000", 0) != 0) return std::nullopt;
+    while (std::getline(in, line)) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (line.empty()) break;
+        const auto colon = line.find(": ");
+        if (line[0] == '#' || colon == std::string::npos || line.find(":=") != std::string::npos) continue;
+        std::string field = line.substr(0, colon), value = line.substr(colon + 2);
+        std::transform(value.begin(), value.end(), value.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+        if (field == "encoding") encoding = value;
+        else if (field == "endian") endian = value;
+        else if (field == "data file" || field == "datafile") data_file = line.substr(colon + 2);
+        else if ((field == "byte skip" || field == "byteskip" || field == "line skip" || field == "lineskip") && value != "0")
+            return std::nullopt;
+    }
+    PayloadSource source;
+    source.type = type;
+    source.big_endian = endian == "big";
+    if (encoding == "gzip" || encoding == "gz") source.encoding = PayloadSource::Encoding::gzip;
+    else if (encoding != "raw") return std::nullopt;
+    if (data_file.empty()) {
+        if (!in) return std::nullopt;
+        source.file = path;
+        source.offset = std::uint64_t(std::streamoff(in.tellg()));
+    } else {
+        if (data_file.rfind("LIST", 0) == 0 || data_file.find('%') != std::string::npos || data_file.find(' ') != std::string::npos)
+            return std::nullopt;
+        const std::filesystem::path p(data_file);
+        source.file = (p.is_absolute() ? p : std::filesystem::path(path).parent_path() / p).string();
+    }
+    return source;
+}
+
+std::optional<PayloadSource> metaimage_payload(const std::string& path, const metaimage::Header& h, PixelType type) {
+    if (h.channels != 1 || h.header_size < 0) return std::nullopt;
+    PayloadSource source;
+    source.type = type;
+    source.big_endian = h.msb;
+    source.encoding = h.compressed ? PayloadSource::Encoding::zlib : PayloadSource::Encoding::raw;
+    if (h.local()) {
+        source.file = path;
+        source.offset = h.data_offset;
+    } else {
+        source.file = (std::filesystem::path(path).parent_path() / h.data_file).string();
+        source.offset = std::uint64_t(h.header_size);
+    }
+    return source;
+}
+
+// The file's own sample type: ITK reports a scaled NIfTI as float.
+std::optional<PixelType> nifti_sample_type(int datatype) {
+    switch (datatype) {
+        case 2: return PixelType::uint8;
+        case 4: return PixelType::int16;
+        case 8: return PixelType::int32;
+        case 16: return PixelType::float32;
+        case 64: return PixelType::float64;
+        case 256: return PixelType::int8;
+        case 512: return PixelType::uint16;
+        case 768: return PixelType::uint32;
+        case 1024: return PixelType::int64;
+        case 1280: return PixelType::uint64;
+        default: return std::nullopt;
+    }
+}
+
+std::optional<PayloadSource> nifti_payload(const std::string& path, const nifti::Header& h) {
+    const std::optional<PixelType> type = nifti_sample_type(h.datatype);
+    if (!type) return std::nullopt;
+    PayloadSource source;
+    source.file = path;
+    source.type = *type;
+    source.big_endian = h.swapped;
+    if (h.gzipped) {
+        source.encoding = PayloadSource::Encoding::gzip;
+        source.skip_inflated = std::uint64_t(h.vox_offset);
+    } else {
+        source.offset = std::uint64_t(h.vox_offset);
+    }
+    if (nifti::has_scaling(h)) source.scaling = std::make_pair(h.scl_slope, h.scl_inter);
+    return source;
+}
+
 OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (const std::string problem = nrrd_header_problem(path); !problem.empty()) throw InputError(shown_name, "unreadable header: " + problem);
     const std::optional<metaimage::Header> metaimage_header = checked_metaimage_header(shown_name, path);
-    const std::optional<nifti::GeometryChoice> nifti_geometry = checked_nifti_geometry(shown_name, path);
+    const std::optional<CheckedNifti> checked = checked_nifti(shown_name, path);
+    const std::optional<nifti::GeometryChoice> nifti_geometry =
+        checked ? std::optional<nifti::GeometryChoice>(checked->geometry) : std::nullopt;
     LibraryChatter chatter;
     itk::ImageIOBase::Pointer io =
         itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::CommonEnums::IOFileMode::ReadMode);
@@ -304,11 +390,14 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
         if (!metaimage_header) throw InputError(shown_name, "MetaImage header was not checked (not a .mha or .mhd name)");
         if (const std::string problem = metaimage_data_problem(path, *metaimage_header); !problem.empty())
             throw InputError(shown_name, problem);
+        opened.payload = metaimage_payload(path, *metaimage_header, info.pixel_type);
     }
+    if (info.format == "NRRD") opened.payload = nrrd_payload(path, info.pixel_type);
+    if (info.format == "NIfTI") opened.payload = nifti_payload(path, checked->header);
     return opened;
 }
 
-LoadedVolume read_from(const std::string& shown_name, const std::string& path, double max_bytes) {
+LoadedVolume read_from(const std::string& shown_name, const std::string& path, double max_bytes, int threads) {
     OpenedIO opened = open_volume(shown_name, path);
     const double bytes = declared_samples(opened.info.geometry) * sizeof(float);
     if (bytes > max_bytes)
@@ -316,6 +405,16 @@ LoadedVolume read_from(const std::string& shown_name, const std::string& path, d
                                          mib_text(max_bytes) + " (--max-memory; by default this machine's memory)");
     LoadedVolume loaded;
     loaded.info = opened.info;
+    if (opened.payload) {
+        loaded.volume = Volume(opened.info.geometry, Volume::Uninitialised{});
+        try {
+            read_payload(*opened.payload, loaded.volume.samples.size(), loaded.volume.samples.data(), threads);
+        } catch (const std::runtime_error& e) {
+            throw InputError(shown_name, e.what());
+        }
+        loaded.volume.metadata = opened.info.metadata;
+        return loaded;
+    }
     auto reader = itk::ImageFileReader<Image3>::New();
     reader->SetImageIO(opened.io);
     reader->SetFileName(path);
@@ -344,71 +443,6 @@ LoadedVolume read_from(const std::string& shown_name, const std::string& path, d
         std::copy(buffer, buffer + g.voxel_count(), loaded.volume.samples.begin());
     loaded.volume.metadata = opened.info.metadata;
     return loaded;
-}
-
-template <class T>
-std::size_t convert_samples(const Volume& v, T* out) {
-    if constexpr (std::is_floating_point_v<T>) {
-        std::copy(v.samples.begin(), v.samples.end(), out);
-        return 0;
-    } else {
-        constexpr double lo = double(std::numeric_limits<T>::min()), hi = double(std::numeric_limits<T>::max());
-        std::size_t clamped = 0;
-        for (std::size_t i = 0; i < v.samples.size(); ++i) {
-            double x = std::nearbyint(double(v.samples[i]));
-            if (std::isnan(x)) {
-                x = 0.0;
-                ++clamped;
-            } else if (x < lo) {
-                x = lo;
-                ++clamped;
-            } else if (x > hi) {
-                x = hi;
-                ++clamped;
-            }
-            out[i] = T(x);
-        }
-        return clamped;
-    }
-}
-
-template <class T>
-std::size_t write_as(const Volume& v, const std::string& shown_name, const std::string& path, const WriteOptions& options,
-                     const Metadata& extra) {
-    using Image = itk::Image<T, 3>;
-    auto image = Image::New();
-    set_itk_geometry(*image, v.geometry);
-    std::size_t clamped = 0;
-    if constexpr (std::is_same_v<T, float>) {
-        // The writer only reads the buffer: lend it ours rather than copy it into fresh pages
-        // (R5's 63 MB output: about 20 ms of page faults and copying).
-        image->GetPixelContainer()->SetImportPointer(const_cast<float*>(v.samples.data()), v.samples.size(), false);
-    } else {
-        image->Allocate();
-        clamped = convert_samples(v, image->GetBufferPointer());
-    }
-    auto& dict = image->GetMetaDataDictionary();
-    for (const auto& [key, value] : v.metadata)
-        if (!is_format_key(key)) itk::EncapsulateMetaData<std::string>(dict, key, value);
-    for (const auto& [key, value] : extra)
-        if (!is_format_key(key)) itk::EncapsulateMetaData<std::string>(dict, key, value);
-
-    auto writer = itk::ImageFileWriter<Image>::New();
-    writer->SetInput(image);
-    writer->SetFileName(path);
-    writer->SetUseCompression(options.compress);
-    LibraryChatter chatter;
-    errno = 0;
-    try {
-        writer->Update();
-    } catch (const itk::ExceptionObject& e) {
-        // ITK words a full disk as "fwrite wrote only ..."; errno says which limit it was.
-        if (errno == ENOSPC) throw InputError(shown_name, "write failed: no space left on the device");
-        if (errno == EFBIG) throw InputError(shown_name, "write failed: the file would exceed the file-size limit (ulimit -f)");
-        if (errno == EDQUOT) throw InputError(shown_name, "write failed: disk quota exceeded");
-        throw InputError(shown_name, "write failed: " + itk_reason(e));
-    }
-    return clamped;
 }
 
 }  // namespace
@@ -444,6 +478,16 @@ std::optional<PixelType> pixel_type_of(itk::IOComponentEnum c) {
         case C::DOUBLE: return PixelType::float64;
         default: return std::nullopt;
     }
+}
+
+std::size_t pixel_type_bytes(PixelType t) {
+    switch (t) {
+        case PixelType::uint8: case PixelType::int8: return 1;
+        case PixelType::uint16: case PixelType::int16: return 2;
+        case PixelType::uint32: case PixelType::int32: case PixelType::float32: return 4;
+        case PixelType::uint64: case PixelType::int64: case PixelType::float64: return 8;
+    }
+    return 8;
 }
 
 const char* pixel_type_name(PixelType t) {
@@ -541,7 +585,7 @@ VolumeFileInfo read_volume_info(const std::string& path) {
     return open_volume(path, path).info;
 }
 
-LoadedVolume read_volume(const std::string& path, double max_bytes) {
+LoadedVolume read_volume(const std::string& path, double max_bytes, int threads) {
     if (!(max_bytes > 0.0)) max_bytes = physical_memory_bytes();
     if (is_folder(path)) {
         dicom::Series series;
@@ -559,9 +603,9 @@ LoadedVolume read_volume(const std::string& path, double max_bytes) {
     files::check_input_file(path);
     if (files::is_stdio(path)) {
         files::SpooledStdin spooled(stdin_extension_guess());
-        return read_from(path, spooled.path().string(), max_bytes);
+        return read_from(path, spooled.path().string(), max_bytes, threads);
     }
-    return read_from(path, path, max_bytes);
+    return read_from(path, path, max_bytes, threads);
 }
 
 WriteResult write_volume(const Volume& volume, const std::string& path, const WriteOptions& options, const Metadata& extra) {
@@ -569,20 +613,13 @@ WriteResult write_volume(const Volume& volume, const std::string& path, const Wr
         throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' (use " + volume_extensions_text + ")");
     if (volume.samples.size() != volume.geometry.voxel_count())
         throw std::logic_error("write_volume: sample count does not match the geometry");
+    Metadata metadata;
+    for (const Metadata* m : {&volume.metadata, &extra})
+        for (const auto& [key, value] : *m)
+            if (!is_format_key(key)) metadata[key] = value;
     files::PendingOutput pending(path, ".nrrd");
-    const std::string target = pending.write_path().string();
     WriteResult result;
-    switch (options.type) {
-        case PixelType::uint8: result.clamped = write_as<std::uint8_t>(volume, path, target, options, extra); break;
-        case PixelType::int8: result.clamped = write_as<std::int8_t>(volume, path, target, options, extra); break;
-        case PixelType::uint16: result.clamped = write_as<std::uint16_t>(volume, path, target, options, extra); break;
-        case PixelType::int16: result.clamped = write_as<std::int16_t>(volume, path, target, options, extra); break;
-        case PixelType::uint32: result.clamped = write_as<std::uint32_t>(volume, path, target, options, extra); break;
-        case PixelType::int32: result.clamped = write_as<std::int32_t>(volume, path, target, options, extra); break;
-        case PixelType::float32: result.clamped = write_as<float>(volume, path, target, options, extra); break;
-        case PixelType::float64: result.clamped = write_as<double>(volume, path, target, options, extra); break;
-        default: throw UsageError(path + ": cannot write pixel type " + std::string(pixel_type_name(options.type)));
-    }
+    result.clamped = write_volume_file(volume, metadata, pending.write_path(), path, options);
     pending.commit();
     return result;
 }

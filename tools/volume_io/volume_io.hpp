@@ -14,6 +14,7 @@ namespace fovea::io {
 enum class PixelType { uint8, int8, uint16, int16, uint32, int32, uint64, int64, float32, float64 };
 
 const char* pixel_type_name(PixelType t);
+std::size_t pixel_type_bytes(PixelType t);
 // "float", "float32", "double", "int16", "short", ... ; throws UsageError.
 PixelType parse_pixel_type(const std::string& name);
 // The names accepted by --type, for help texts and choices.
@@ -42,7 +43,8 @@ std::vector<std::string> dicom_series_lines(const std::string& folder);
 VolumeFileInfo read_volume_info(const std::string& path);
 // Refuses (InputError) a header whose samples, as float, exceed max_bytes (<= 0: this machine's physical
 // memory) before anything is allocated for them.
-LoadedVolume read_volume(const std::string& path, double max_bytes = 0.0);
+// gzip payloads fovea wrote inflate on `threads` threads (payload_reader.hpp).
+LoadedVolume read_volume(const std::string& path, double max_bytes = 0.0, int threads = 1);
 
 bool is_volume_path(const std::string& path);  // by extension, or '-'
 // The extensions is_volume_path accepts, for messages: ".nrrd, .nhdr, .mha, .mhd, .nii or .nii.gz".
@@ -51,7 +53,9 @@ bool nifti_path(const std::string& path);  // .nii or .nii.gz
 
 struct WriteOptions {
     PixelType type = PixelType::float32;
-    bool compress = false;  // gzip NRRD / zlib MetaImage
+    bool compress = false;  // gzip NRRD / zlib MetaImage (.nii.gz is compressed by its name)
+    int compress_level = 1;  // ISA-L's 0 to 3 (deflate_codec.hpp)
+    int threads = 1;         // for compressing and converting
 };
 
 struct WriteResult {

@@ -13,7 +13,7 @@ namespace fovea::io {
 
 struct VolumeOutputOptions {
     std::string type = "float";
-    bool compress = false;
+    cli::OptionalLevel compress{false, 1};  // deflate_codec.hpp's default level
 };
 
 // Reads a tool's input as the "read" stage and records its geometry in the report.

@@ -1,0 +1,175 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The ISA-L deflate codec (tools/volume_io/deflate_codec.hpp) against zlib, an independent implementation:
+// what fovea writes in chunks on several threads is one ordinary gzip or zlib stream, the same bytes for any
+// thread count; what it reads it checks.
+#include <catch2/catch.hpp>
+
+#include <zlib.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "tools/volume_io/deflate_codec.hpp"
+
+namespace fs = std::filesystem;
+using namespace fovea::io;
+
+namespace {
+
+// A payload that compresses like a CT volume: smooth int16-like values with noise in the low bits, longer than
+// two 4 MiB chunks and not a multiple of one.
+std::vector<unsigned char> payload(std::size_t bytes) {
+    std::vector<unsigned char> out(bytes);
+    std::uint32_t state = 12345;
+    for (std::size_t i = 0; i < bytes; i += 2) {
+        state = state * 1664525u + 1013904223u;
+        const int value = int(1000.0 * std::sin(double(i) * 1e-4)) + int(state >> 28);
+        out[i] = static_cast<unsigned char>(value & 0xff);
+        if (i + 1 < bytes) out[i + 1] = static_cast<unsigned char>((value >> 8) & 0xff);
+    }
+    return out;
+}
+
+std::vector<unsigned char> compressed(const std::vector<unsigned char>& data, deflate::Wrapper wrapper, int level, int threads,
+                                      deflate::CompressResult* result = nullptr) {
+    std::vector<unsigned char> out;
+    const deflate::CompressResult r = deflate::compress(
+        data.size(), [&](std::size_t offset, std::size_t n, unsigned char* dest) { std::memcpy(dest, data.data() + offset, n); },
+        [&](const unsigned char* d, std::size_t n) { out.insert(out.end(), d, d + n); }, wrapper, level, threads);
+    if (r.index_offset > 0) std::memcpy(out.data() + r.index_offset, r.index.data(), r.index.size());
+    if (result) *result = r;
+    REQUIRE(r.bytes == out.size());
+    return out;
+}
+
+// zlib's inflate with automatic gzip/zlib header detection; throws on any error, checksum included.
+std::vector<unsigned char> zlib_inflate(const std::vector<unsigned char>& in, std::size_t expected) {
+    std::vector<unsigned char> out(expected + 16);
+    z_stream z{};
+    REQUIRE(inflateInit2(&z, 15 + 32) == Z_OK);
+    z.next_in = const_cast<unsigned char*>(in.data());
+    z.avail_in = unsigned(in.size());
+    z.next_out = out.data();
+    z.avail_out = unsigned(out.size());
+    const int status = inflate(&z, Z_FINISH);
+    inflateEnd(&z);
+    REQUIRE(status == Z_STREAM_END);
+    CHECK(z.avail_in == 0);
+    out.resize(z.total_out);
+    return out;
+}
+
+fs::path scratch_file(const std::string& name, const std::vector<unsigned char>& bytes) {
+    const fs::path dir = fs::temp_directory_path() / ("fovea-test-deflate-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const fs::path p = dir / name;
+    std::FILE* f = std::fopen(p.c_str(), "wb");
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+    return p;
+}
+
+std::vector<unsigned char> inflater_read(const fs::path& p, deflate::Wrapper wrapper, std::size_t bytes) {
+    std::FILE* f = std::fopen(p.c_str(), "rb");
+    REQUIRE(f);
+    std::vector<unsigned char> out(bytes);
+    try {
+        deflate::Inflater inflater(f, wrapper);
+        inflater.read(out.data(), bytes);
+        inflater.finish();
+    } catch (...) {
+        std::fclose(f);
+        throw;
+    }
+    std::fclose(f);
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("chunked deflate is one stream zlib reads, at every level, and the same bytes on any thread count", "[deflate]") {
+    const std::vector<unsigned char> data = payload((std::size_t(9) << 20) + 12345);
+    const auto wrapper = GENERATE(deflate::Wrapper::gzip, deflate::Wrapper::zlib);
+    const int level = GENERATE(0, 1, 2, 3);
+    INFO("level " << level << (wrapper == deflate::Wrapper::gzip ? " gzip" : " zlib"));
+    const std::vector<unsigned char> one = compressed(data, wrapper, level, 1);
+    CHECK(zlib_inflate(one, data.size()) == data);
+    CHECK(compressed(data, wrapper, level, 3) == one);
+    CHECK(one.size() <= deflate::compressed_bound(data.size(), wrapper));
+    if (level > 0) CHECK(one.size() < data.size() * 9 / 10);
+}
+
+TEST_CASE("empty and one-byte payloads make valid streams", "[deflate]") {
+    for (std::size_t n : {std::size_t(0), std::size_t(1)}) {
+        const std::vector<unsigned char> data(n, 7);
+        for (auto wrapper : {deflate::Wrapper::gzip, deflate::Wrapper::zlib})
+            CHECK(zlib_inflate(compressed(data, wrapper, 1, 2), n) == data);
+    }
+}
+
+TEST_CASE("the gzip chunk index says where every chunk starts, and each chunk inflates alone to its bytes", "[deflate]") {
+    const std::vector<unsigned char> data = payload((std::size_t(9) << 20) + 12345);
+    deflate::CompressResult r;
+    const std::vector<unsigned char> stream = compressed(data, deflate::Wrapper::gzip, 1, 2, &r);
+    const fs::path p = scratch_file("indexed.gz", stream);
+    std::FILE* f = std::fopen(p.c_str(), "rb");
+    const auto index = deflate::read_chunk_index(f, stream.size());
+    std::fclose(f);
+    REQUIRE(index);
+    REQUIRE(index->starts.size() == 4);  // 3 chunks
+    CHECK(index->starts.back() + 8 == stream.size());
+    std::uint32_t crc = 0;
+    for (std::size_t i = 0; i + 1 < index->starts.size(); ++i) {
+        const std::size_t begin = i * index->chunk_bytes, n = std::min(index->chunk_bytes, data.size() - begin);
+        std::vector<unsigned char> out(n);
+        const std::uint32_t part = deflate::inflate_chunk(stream.data() + index->starts[i], index->starts[i + 1] - index->starts[i],
+                                                          out.data(), n, i + 2 == index->starts.size());
+        CHECK(std::memcmp(out.data(), data.data() + begin, n) == 0);
+        crc = i == 0 ? part : deflate::combine_crc(crc, part, n);
+    }
+    CHECK(crc == std::uint32_t(crc32(0, data.data(), unsigned(data.size()))));
+    // A chunk given the wrong length is refused, not read past.
+    std::vector<unsigned char> out(index->chunk_bytes);
+    CHECK_THROWS_AS(deflate::inflate_chunk(stream.data() + index->starts[0], index->starts[1] - index->starts[0] - 1, out.data(),
+                                           out.size(), false),
+                    deflate::StreamError);
+}
+
+TEST_CASE("the inflater reads streams of other writers, concatenated gzip members, and refuses corrupt or short ones", "[deflate]") {
+    const std::vector<unsigned char> data = payload(300000);
+    // Two gzip members written by zlib itself, split at an odd byte.
+    std::vector<unsigned char> members;
+    for (auto [begin, end] : {std::pair<std::size_t, std::size_t>{0, 123457}, {123457, data.size()}}) {
+        z_stream z{};
+        REQUIRE(deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) == Z_OK);
+        std::vector<unsigned char> out(deflateBound(&z, uLong(end - begin)));
+        z.next_in = const_cast<unsigned char*>(data.data() + begin);
+        z.avail_in = unsigned(end - begin);
+        z.next_out = out.data();
+        z.avail_out = unsigned(out.size());
+        REQUIRE(::deflate(&z, Z_FINISH) == Z_STREAM_END);
+        members.insert(members.end(), out.begin(), out.begin() + std::ptrdiff_t(z.total_out));
+        deflateEnd(&z);
+    }
+    CHECK(inflater_read(scratch_file("members.gz", members), deflate::Wrapper::gzip, data.size()) == data);
+
+    std::vector<unsigned char> one = compressed(data, deflate::Wrapper::gzip, 1, 1);
+    CHECK(inflater_read(scratch_file("one.gz", one), deflate::Wrapper::gzip, data.size()) == data);
+    std::vector<unsigned char> bad_crc = one;
+    bad_crc[bad_crc.size() - 6] ^= 0x40;
+    CHECK_THROWS_WITH(inflater_read(scratch_file("bad-crc.gz", bad_crc), deflate::Wrapper::gzip, data.size()),
+                      Catch::Contains("checksum"));
+    std::vector<unsigned char> short_stream(one.begin(), one.begin() + std::ptrdiff_t(one.size() / 2));
+    CHECK_THROWS_WITH(inflater_read(scratch_file("short.gz", short_stream), deflate::Wrapper::gzip, data.size()),
+                      Catch::Contains("truncated"));
+    std::vector<unsigned char> zlib_stream = compressed(data, deflate::Wrapper::zlib, 2, 2);
+    CHECK(inflater_read(scratch_file("one.zlib", zlib_stream), deflate::Wrapper::zlib, data.size()) == data);
+    zlib_stream[zlib_stream.size() - 1] ^= 1;
+    CHECK_THROWS_WITH(inflater_read(scratch_file("bad.zlib", zlib_stream), deflate::Wrapper::zlib, data.size()),
+                      Catch::Contains("checksum"));
+}
