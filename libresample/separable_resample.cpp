@@ -17,8 +17,11 @@ Kernel kernel_for_method(const SeparableOptions& o) {
     return k;
 }
 
-SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid, const SeparableOptions& options,
-                                   fft::PlanCache& plans, int threads) {
+namespace {
+
+// `owned`: the caller's input, given up: freed as soon as the first axis has read it.
+SeparableResult resample_axes(const Volume& input, Volume* owned, const ResampleGrid& grid, const SeparableOptions& options,
+                              fft::PlanCache& plans, int threads) {
     const bool frequency = options.method == "freq";
     const std::optional<Kernel> kernel = frequency ? std::nullopt : std::optional<Kernel>(kernel_for_method(options));
 
@@ -55,16 +58,33 @@ SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid
         }
         stage = std::move(next);
         current = &stage;
+        if (owned) {
+            *owned = Volume();
+            owned = nullptr;
+        }
         result.steps.push_back(step);
     }
     // Not `c ? input : std::move(stage)`: that is a const prvalue, so it was copy-assigned
     // (the whole output copied into fresh pages: 40 ms of R5's 100 ms).
     if (current == &input)
-        result.volume = input;
+        result.volume = owned ? std::move(*owned) : input;
     else
         result.volume = std::move(stage);
     result.volume.geometry = grid.output;
     return result;
+}
+
+}  // namespace
+
+SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid, const SeparableOptions& options,
+                                   fft::PlanCache& plans, int threads) {
+    return resample_axes(input, nullptr, grid, options, plans, threads);
+}
+
+SeparableResult resample_separable(Volume&& input, const ResampleGrid& grid, const SeparableOptions& options,
+                                   fft::PlanCache& plans, int threads) {
+    Volume& owned = input;
+    return resample_axes(owned, &owned, grid, options, plans, threads);
 }
 
 double end_to_end_jump(const Volume& v, int axis) {

@@ -47,6 +47,11 @@ Kernel kernel_for_method(const SeparableOptions& options);
 // plans: single-threaded plans (threads = 1); `threads` workers run batches of beams.
 SeparableResult resample_separable(const Volume& input, const ResampleGrid& grid, const SeparableOptions& options,
                                    fft::PlanCache& plans, int threads);
+// The same, with the input given up: its samples are freed once the first axis has read them, so the peak
+// holds the input and one intermediate, or two intermediates, never the input and the output
+// (512 x 512 x 120 -> 0.7 mm: 1.38x -> docs/benchmarks_io.md of what input and output need).
+SeparableResult resample_separable(Volume&& input, const ResampleGrid& grid, const SeparableOptions& options,
+                                   fft::PlanCache& plans, int threads);
 
 // RMS over beams of (last - first sample) along `axis`, relative to the RMS
 // difference of neighbouring samples: about 1 for data that continue

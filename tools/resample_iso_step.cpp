@@ -205,17 +205,18 @@ Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& i
     }
 
     const ValueRange input_range = value_range(input);
+    Metadata metadata = std::move(input.metadata);
     SeparableResult result = [&] {
         auto stage = ctx.stage("resample");
         try {
-            return resample_separable(input, grid, so, ctx.plans(1), ctx.threads());
+            // Given up: its samples are freed as soon as the first axis has read them.
+            return resample_separable(std::move(input), grid, so, ctx.plans(1), ctx.threads());
         } catch (const std::invalid_argument& e) {
             throw UsageError(e.what());
         }
     }();
     Volume& output = result.volume;
-    output.metadata = std::move(input.metadata);
-    input = Volume();  // the input's samples are not needed past here
+    output.metadata = std::move(metadata);
     output.metadata["fovea_resample_method"] = opt.method == "cubic" || opt.method == "lanczos" ? kernel_for_method(so).spec() : opt.method;
     for (int a = 0; a < 3; ++a) output.metadata.erase("NRRD_thicknesses[" + std::to_string(a) + "]");
 

@@ -15,6 +15,7 @@ Parts, in order (each is a script of this folder, run in its own process, writin
     stability  where each method fails: Gibbs, wrap-around, FVR padding, chirp-z length, shear near 180 degrees...
     realscan   R6: leave slices out of real thin-slice CT/MR scans, resample-iso against SimpleITK and scipy
     labels     label maps across thick slices: resample-iso --labels against SimpleITK nearest / label-Gaussian
+    io         volume IO: read/write throughput per format and compression, the whole R5 job, peak memory
 A part that fails is recorded and the others still run; the command then exits 1.
 """
 
@@ -49,6 +50,9 @@ PARTS = {
     "labels": {"script": "labels_bench.py", "json": "labels_results.json", "markdown": "benchmarks_labels.md",
                "runs": True, "what": "label maps across thick slices (resample-iso --labels) against SimpleITK's nearest "
                                      "neighbour and label-Gaussian"},
+    "io": {"script": "io_bench.py", "json": "io_results.json", "markdown": "benchmarks_io.md", "runs": True,
+           "what": "volume IO (every tool's read and write): throughput per format and compression against SimpleITK, "
+                   "nibabel and the memory-copy floor; the whole R5 job; peak memory"},
 }
 
 

@@ -3,7 +3,7 @@
 
 usage: compressed_readers.py BIN DATA_DIR WORK
 
-fovea deflates in chunks on several threads (docs/methods.md 2.6); each file must still be one standard stream:
+fovea deflates in chunks on several threads (docs/methods.md 2, compression); each file must still be one standard stream:
 SimpleITK (ITK's NRRD, MetaImage and NIfTI readers, zlib-ng), pynrrd, nibabel, Python's zlib and gunzip must read
 exactly the samples of fovea's uncompressed output of the same volume, in every format, type and level, with
 the chunk index fovea puts in the gzip header skipped as RFC 1952 allows. fovea must read what SimpleITK

@@ -3,7 +3,7 @@ find_package(ITK 5.2 REQUIRED COMPONENTS
   ITKCommon ITKIOImageBase ITKIONRRD ITKIOMeta ITKIONIFTI ITKIOGDCM ITKIOTransformBase ITKIOTransformInsightLegacy)
 find_package(ZLIB REQUIRED)
 # ISA-L (libisal-dev): deflate and inflate of compressed volumes, about 25x zlib's default level and 2x its
-# inflate (docs/methods.md 2.6). Debian ships no CMake or pkg-config file for it.
+# inflate (docs/methods.md 2, compression). Debian ships no CMake or pkg-config file for it.
 find_library(ISAL_LIBRARY NAMES isal REQUIRED)
 find_path(ISAL_INCLUDE_DIR isa-l/igzip_lib.h REQUIRED)
 # Registers the IO factories; applies to this directory only.

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
-// Deflate through ISA-L (docs/methods.md 2.6): the compressed outputs of every tool and the compressed payloads
+// Deflate through ISA-L (docs/methods.md 2, compression): the compressed outputs of every tool and the compressed payloads
 // fovea reads itself. Plain C++ over callbacks: no file formats here.
 //
 // Writing splits the payload into chunks that the threads compress independently, each but the last ending in a
@@ -20,7 +20,7 @@ namespace fovea::io::deflate {
 enum class Wrapper { gzip, zlib };
 
 // ISA-L's levels. Level 1 is the default: measured on CT and resampled float volumes it is the fastest level whose
-// files are within 10 % of zlib's default level (docs/methods.md 2.6); level 0 is 10-25 % larger.
+// files are within 10 % of zlib's default level (docs/methods.md 2, compression); level 0 is 19-24 % larger.
 inline constexpr int min_level = 0, max_level = 3, default_level = 1;
 
 // Fills dest with the payload bytes [offset, offset + bytes); called from several threads for disjoint ranges.

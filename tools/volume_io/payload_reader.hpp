@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
-// Sample data read by fovea itself (docs/methods.md 2.6): raw, gzip or zlib payloads of NRRD, MetaImage and NIfTI
+// Sample data read by fovea itself (docs/methods.md 2, compression): raw, gzip or zlib payloads of NRRD, MetaImage and NIfTI
 // files whose headers fovea and ITK already read. The samples are converted to float a chunk at a time straight
 // into the volume, so an integer file costs no second copy, and compressed payloads inflate through ISA-L
 // (deflate_codec.hpp), about twice zlib's speed. Anything else (bzip2, ASCII, skipped lines, lists of files)

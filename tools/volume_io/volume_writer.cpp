@@ -71,16 +71,34 @@ struct Payload {
                 std::memcpy(dest + i * sizeof(T), &v, sizeof(T));
             }
             return 0;
+        } else if constexpr (sizeof(T) <= 4) {
+            // Round half to even by adding and taking away 1.5 * 2^52 in double (exact below 2^51, far beyond any
+            // 32-bit type's range, and unlike std::nearbyint it vectorises: int16 output 0.7 -> GB/s).
+            constexpr double lo = double(std::numeric_limits<T>::min()), hi = double(std::numeric_limits<T>::max());
+            constexpr double magic = 6755399441055744.0;
+            std::size_t clamped_here = 0;
+            for (std::size_t i = 0; i < count; ++i) {
+                const double x = double(in[i]);
+                const bool big = !(std::abs(x) < 1e15);  // and NaN
+                double r = big ? x : (x + magic) - magic;
+                const bool outside = !(r >= lo && r <= hi);
+                clamped_here += outside;
+                r = r != r ? 0.0 : (r < lo ? lo : (r > hi ? hi : r));
+                const T v = T(r);
+                std::memcpy(dest + i * sizeof(T), &v, sizeof(T));
+            }
+            return clamped_here;
         } else {
             constexpr double lo = double(std::numeric_limits<T>::min()), hi = double(std::numeric_limits<T>::max());
             std::size_t clamped_here = 0;
             for (std::size_t i = 0; i < count; ++i) {
-                double x = std::nearbyint(double(in[i]));
-                if (std::isnan(x) || x < lo || x > hi) {
-                    x = std::isnan(x) ? 0.0 : std::clamp(x, lo, hi);
-                    ++clamped_here;
-                }
-                const T v = T(x);
+                const double x = std::nearbyint(double(in[i]));
+                T v = 0;
+                // hi is 2^63 or 2^64 in double: one beyond the type's largest value.
+                if (std::isnan(x) || x < lo || x >= hi)
+                    ++clamped_here, v = std::isnan(x) ? T(0) : x < lo ? std::numeric_limits<T>::min() : std::numeric_limits<T>::max();
+                else
+                    v = T(x);
                 std::memcpy(dest + i * sizeof(T), &v, sizeof(T));
             }
             return clamped_here;

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 // fovea's own writers of NRRD (.nrrd, .nhdr + data), MetaImage (.mha, .mhd + data) and NIfTI-1 (.nii, .nii.gz)
-// (docs/methods.md 2.6). The samples are converted to the output type a chunk at a time as the file is written,
+// (docs/methods.md 2, compression). The samples are converted to the output type a chunk at a time as the file is written,
 // so a typed output costs no second copy of the volume, and compressed outputs are deflated on every thread
 // (deflate_codec.hpp). Plain C++: the headers are the formats' own text and bytes; ITK reads them back in tests.
 #include <cstddef>
