@@ -34,9 +34,10 @@ TEST_CASE("vector volumes round-trip through NRRD and MetaImage with their geome
     for (std::size_t i = 0; i < 3 * v.geometry.voxel_count(); ++i) v.components.push_back(float(i) * 0.25f - 3.0f);
     v.metadata["fovea_gradient_estimator"] = "cubic-deriv a=-0.5";
     const auto dir = scratch_folder();
-    for (const char* name : {"g.nrrd", "g.mha"}) {
+    // ITK reads what fovea's own writer wrote: raw and compressed, attached and detached.
+    for (const char* name : {"g.nrrd", "gz.nrrd", "gz.nhdr", "g.mha", "gz.mha", "gz.mhd"}) {
         const std::string path = (dir / name).string();
-        io::write_vector_volume(v, path, true);
+        io::write_vector_volume(v, path, io::WriteOptions{io::PixelType::float32, name[1] == 'z', 1, 2});
         const io::VectorVolume back = io::read_vector_volume(path);
         INFO(name);
         CHECK(back.geometry.size == v.geometry.size);

@@ -503,7 +503,7 @@ Volume GradientShadeStep::run(ToolContext& ctx, Volume input, const std::string&
         io::VectorVolume vectors{g.geometry, std::move(g.vectors), input.metadata};
         vectors.metadata["fovea_gradient_estimator"] = label;
         vectors.metadata["fovea_gradient_units"] = "input units per mm, physical (LPS) components";
-        io::write_vector_volume(vectors, opt.gradient_out, opt.volume_out.compress.on, ctx.provenance());
+        io::write_vector_volume(vectors, opt.gradient_out, io::WriteOptions{io::PixelType::float32, opt.volume_out.compress.on, opt.volume_out.compress.level, ctx.threads()}, ctx.provenance());
         ctx.record_output(opt.gradient_out, g.geometry);
     }
     if (!opt.magnitude_out.empty()) {

@@ -2,7 +2,6 @@
 #include "tools/volume_io/vector_volume_io.hpp"
 
 #include <itkImageFileReader.h>
-#include <itkImageFileWriter.h>
 #include <itkMetaDataObject.h>
 #include <itkVectorImage.h>
 
@@ -13,6 +12,7 @@
 #include "tools/common/files.hpp"
 #include "tools/volume_io/itk_geometry.hpp"
 #include "tools/volume_io/volume_io.hpp"
+#include "tools/volume_io/volume_writer.hpp"
 
 namespace fovea::io {
 namespace {
@@ -28,32 +28,20 @@ std::string first_line(const itk::ExceptionObject& e) {
 
 }  // namespace
 
-void write_vector_volume(const VectorVolume& v, const std::string& path, bool compress, const Metadata& extra) {
+void write_vector_volume(const VectorVolume& v, const std::string& path, const WriteOptions& options, const Metadata& extra) {
     // fovea reads scalar NIfTI only, so it does not write vector NIfTI either.
     if (!is_volume_path(path) || nifti_path(path))
         throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' for a vector volume (use .nrrd, .nhdr, .mha or .mhd)");
     if (v.components.size() != components * v.geometry.voxel_count())
         throw std::logic_error("write_vector_volume: component count does not match the geometry");
-    auto image = VectorImage::New();
-    set_itk_geometry(*image, v.geometry);
-    image->SetVectorLength(components);
-    image->Allocate();
-    std::copy(v.components.begin(), v.components.end(), image->GetBufferPointer());
-    auto& dict = image->GetMetaDataDictionary();
+    Metadata metadata;
     for (const Metadata* m : {&v.metadata, &extra})
         for (const auto& [key, value] : *m)
-            if (key.rfind("ITK_", 0) != 0 && key.rfind("NRRD_", 0) != 0) itk::EncapsulateMetaData<std::string>(dict, key, value);
-
+            if (key.rfind("ITK_", 0) != 0 && key.rfind("NRRD_", 0) != 0) metadata[key] = value;
     files::PendingOutput pending(path, ".nrrd");
-    auto writer = itk::ImageFileWriter<VectorImage>::New();
-    writer->SetInput(image);
-    writer->SetFileName(pending.write_path().string());
-    writer->SetUseCompression(compress);
-    try {
-        writer->Update();
-    } catch (const itk::ExceptionObject& e) {
-        throw InputError(path, "write failed: " + first_line(e));
-    }
+    WriteOptions float_options = options;
+    float_options.type = PixelType::float32;
+    write_vector_volume_file(v.components.data(), int(components), v.geometry, metadata, pending.write_path(), path, float_options);
     pending.commit();
 }
 

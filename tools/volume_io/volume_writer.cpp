@@ -52,16 +52,17 @@ std::string number_text(double v) {
 // ---- the payload: samples as the output type, little-endian, produced a byte range at a time ----
 
 struct Payload {
-    const Volume* volume = nullptr;
+    const float* samples = nullptr;
+    std::size_t count = 0;
     PixelType type = PixelType::float32;
     std::size_t element_bytes = 4;
     std::atomic<std::size_t> clamped{0};
 
-    std::size_t bytes() const { return volume->samples.size() * element_bytes; }
+    std::size_t bytes() const { return count * element_bytes; }
 
     template <class T>
     std::size_t convert(std::size_t first, std::size_t count, unsigned char* dest) const {
-        const float* in = volume->samples.data() + first;
+        const float* in = samples + first;
         if constexpr (std::is_same_v<T, float>) {
             std::memcpy(dest, in, count * sizeof(float));
             return 0;
@@ -227,7 +228,7 @@ std::uint64_t write_payload(OutputFile& out, Payload& payload, const std::string
     }
     out.write(prefix);
     if (payload.type == PixelType::float32) {
-        out.write(payload.volume->samples.data(), payload.bytes());
+        out.write(payload.samples, payload.bytes());
         return total;
     }
     // Typed: a few MiB at a time, converted on every thread.
@@ -291,14 +292,17 @@ std::string vector_text(const Vec3& v) {
     return out;
 }
 
-std::string nrrd_header(const Volume& v, const Metadata& metadata, PixelType type, bool compress, const std::string& data_file) {
-    const Geometry& g = v.geometry;
+// components > 1: a vector volume, the components as NRRD's first (fastest) axis, of kind "vector".
+std::string nrrd_header(const Geometry& g, int components, const Metadata& metadata, PixelType type, bool compress,
+                        const std::string& data_file) {
+    const bool vector = components > 1;
     std::string h = "NRRD0004\n# Complete NRRD file format specification at:\n# http://teem.sourceforge.net/nrrd/format.html\n";
-    h += "type: " + std::string(nrrd_type_name(type)) + "\ndimension: 3\nspace: left-posterior-superior\n";
-    h += "sizes: " + std::to_string(g.size[0]) + " " + std::to_string(g.size[1]) + " " + std::to_string(g.size[2]) + "\n";
-    h += "space directions:";
+    h += "type: " + std::string(nrrd_type_name(type)) + "\ndimension: " + (vector ? "4" : "3") + "\nspace: left-posterior-superior\n";
+    h += "sizes: " + (vector ? std::to_string(components) + " " : std::string()) + std::to_string(g.size[0]) + " " +
+         std::to_string(g.size[1]) + " " + std::to_string(g.size[2]) + "\n";
+    h += vector ? "space directions: none" : "space directions:";
     for (int a = 0; a < 3; ++a) h.append(" ").append(vector_text(g.spacing[a] * column(g.direction, a)));
-    h += "\nkinds: domain domain domain\nendian: little\n";
+    h += vector ? "\nkinds: vector domain domain domain\nendian: little\n" : "\nkinds: domain domain domain\nendian: little\n";
     h += std::string("encoding: ") + (compress ? "gzip" : "raw") + "\n";
     h.append("space origin: ").append(vector_text(g.origin)).append("\n");
     if (!data_file.empty()) h += "data file: " + data_file + "\n";
@@ -354,9 +358,8 @@ bool metaimage_reserved(const std::string& key) {
 }
 
 // `size_field`: the CompressedDataSize line's value, already formatted (empty when not compressed).
-std::string metaimage_header(const Volume& v, const Metadata& metadata, PixelType type, bool compress,
+std::string metaimage_header(const Geometry& g, int components, const Metadata& metadata, PixelType type, bool compress,
                              const std::string& size_field, const std::string& data_file) {
-    const Geometry& g = v.geometry;
     std::string h = "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n";
     h += std::string("CompressedData = ") + (compress ? "True" : "False") + "\n";
     if (compress) h += "CompressedDataSize = " + size_field + "\n";
@@ -376,6 +379,7 @@ std::string metaimage_header(const Volume& v, const Metadata& metadata, PixelTyp
         h += key + " = " + one_line + "\n";
     }
     h += "DimSize = " + std::to_string(g.size[0]) + " " + std::to_string(g.size[1]) + " " + std::to_string(g.size[2]);
+    if (components > 1) h += "\nElementNumberOfChannels = " + std::to_string(components);
     h += "\nElementType = " + std::string(metaimage_type_name(type)) + "\nElementDataFile = " + data_file + "\n";
     return h;
 }
@@ -446,8 +450,7 @@ void put(std::string& h, std::size_t offset, T value) {
 }
 
 // 348 bytes of header and 4 of "no extensions": the samples start at 352.
-std::string nifti_header(const Volume& v, const Metadata& metadata, PixelType type, std::size_t element_bytes) {
-    const Geometry& g = v.geometry;
+std::string nifti_header(const Geometry& g, const Metadata& metadata, PixelType type, std::size_t element_bytes) {
     std::string h(352, '\0');
     put<std::int32_t>(h, 0, 348);
     const std::int16_t dims[8] = {3, std::int16_t(g.size[0]), std::int16_t(g.size[1]), std::int16_t(g.size[2]), 1, 1, 1, 1};
@@ -504,20 +507,24 @@ std::string digits_padded(std::uint64_t value, std::size_t width) {
 
 }  // namespace
 
-std::size_t write_volume_file(const Volume& volume, const Metadata& metadata, const fs::path& path,
-                              const std::string& shown_name, const WriteOptions& options) {
+namespace {
+
+std::size_t write_file(const float* samples, const Geometry& geometry, int components, const Metadata& metadata,
+                       const fs::path& path, const std::string& shown_name, const WriteOptions& options) {
     Payload payload;
-    payload.volume = &volume;
+    payload.samples = samples;
+    payload.count = geometry.voxel_count() * std::size_t(components);
     payload.type = options.type;
     payload.element_bytes = pixel_type_bytes(options.type);
     const Format format = format_of(path);
-    if ((format == Format::nii || format == Format::nii_gz) &&
-        std::max({volume.geometry.size[0], volume.geometry.size[1], volume.geometry.size[2]}) > 32767)
+    if ((format == Format::nii || format == Format::nii_gz) && components > 1)
+        throw std::logic_error("write_vector_volume_file: NIfTI vector volumes are not written");
+    if ((format == Format::nii || format == Format::nii_gz) && std::max({geometry.size[0], geometry.size[1], geometry.size[2]}) > 32767)
         throw InputError(shown_name, "NIfTI-1 holds at most 32767 samples per axis");
     switch (format) {
         case Format::nrrd: {
             OutputFile out(path, shown_name);
-            out.write(nrrd_header(volume, metadata, options.type, options.compress, ""));
+            out.write(nrrd_header(geometry, components, metadata, options.type, options.compress, ""));
             write_payload(out, payload, "", options, deflate::Wrapper::gzip);
             out.close();
             break;
@@ -528,20 +535,20 @@ std::size_t write_volume_file(const Volume& volume, const Metadata& metadata, co
             write_payload(data, payload, "", options, deflate::Wrapper::gzip);
             data.close();
             OutputFile out(path, shown_name);
-            out.write(nrrd_header(volume, metadata, options.type, options.compress, data_name));
+            out.write(nrrd_header(geometry, components, metadata, options.type, options.compress, data_name));
             out.close();
             break;
         }
         case Format::mha: {
             OutputFile out(path, shown_name);
             if (!options.compress) {
-                out.write(metaimage_header(volume, metadata, options.type, false, "", "LOCAL"));
+                out.write(metaimage_header(geometry, components, metadata, options.type, false, "", "LOCAL"));
                 write_payload(out, payload, "", options, deflate::Wrapper::zlib);
             } else {
                 // The header states the compressed size before the data: the field is written as wide as the
                 // largest size possible and filled in afterwards, with leading zeros if the data came out shorter.
                 const std::size_t width = std::to_string(deflate::compressed_bound(payload.bytes(), deflate::Wrapper::zlib)).size();
-                const std::string header = metaimage_header(volume, metadata, options.type, true, std::string(width, '0'), "LOCAL");
+                const std::string header = metaimage_header(geometry, components, metadata, options.type, true, std::string(width, '0'), "LOCAL");
                 out.write(header);
                 const std::uint64_t packed = write_payload(out, payload, "", options, deflate::Wrapper::zlib);
                 out.seek(long(header.find("CompressedDataSize = ") + std::strlen("CompressedDataSize = ")));
@@ -556,7 +563,7 @@ std::size_t write_volume_file(const Volume& volume, const Metadata& metadata, co
             const std::uint64_t packed = write_payload(data, payload, "", options, deflate::Wrapper::zlib);
             data.close();
             OutputFile out(path, shown_name);
-            out.write(metaimage_header(volume, metadata, options.type, options.compress, std::to_string(packed), data_name));
+            out.write(metaimage_header(geometry, components, metadata, options.type, options.compress, std::to_string(packed), data_name));
             out.close();
             break;
         }
@@ -565,13 +572,25 @@ std::size_t write_volume_file(const Volume& volume, const Metadata& metadata, co
             WriteOptions nifti_options = options;
             nifti_options.compress = format == Format::nii_gz;  // the name says it, as for every NIfTI tool
             OutputFile out(path, shown_name);
-            write_payload(out, payload, nifti_header(volume, metadata, options.type, payload.element_bytes), nifti_options,
+            write_payload(out, payload, nifti_header(geometry, metadata, options.type, payload.element_bytes), nifti_options,
                           deflate::Wrapper::gzip);
             out.close();
             break;
         }
     }
     return payload.clamped.load();
+}
+
+}  // namespace
+
+std::size_t write_volume_file(const Volume& volume, const Metadata& metadata, const fs::path& path, const std::string& shown_name,
+                              const WriteOptions& options) {
+    return write_file(volume.samples.data(), volume.geometry, 1, metadata, path, shown_name, options);
+}
+
+void write_vector_volume_file(const float* components, int count, const Geometry& geometry, const Metadata& metadata,
+                              const fs::path& path, const std::string& shown_name, const WriteOptions& options) {
+    write_file(components, geometry, count, metadata, path, shown_name, options);
 }
 
 }  // namespace fovea::io

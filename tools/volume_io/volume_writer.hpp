@@ -18,4 +18,9 @@ namespace fovea::io {
 std::size_t write_volume_file(const Volume& volume, const Metadata& metadata, const std::filesystem::path& path,
                               const std::string& shown_name, const WriteOptions& options);
 
+// A volume of `count` float components per voxel, interleaved (NRRD with a first axis of kind "vector",
+// MetaImage with ElementNumberOfChannels; not NIfTI).
+void write_vector_volume_file(const float* components, int count, const Geometry& geometry, const Metadata& metadata,
+                              const std::filesystem::path& path, const std::string& shown_name, const WriteOptions& options);
+
 }  // namespace fovea::io
