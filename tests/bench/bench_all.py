@@ -51,6 +51,9 @@ PARTS = {
                "runs": True, "what": "label maps across thick slices (resample-iso --labels) against SimpleITK's nearest "
                                      "neighbour and label-Gaussian"},
     "io": {"script": "io_bench.py", "json": "io_results.json", "markdown": "benchmarks_io.md", "runs": True,
+           "chart": ("io_throughput.png", "Volume IO: read and write throughput per format and compression, fovea against "
+                     "SimpleITK, nibabel and the memory-copy floor (the whole R5 job and peak memory: "
+                     "[benchmarks_io.md](benchmarks_io.md))"),
            "what": "volume IO (every tool's read and write): throughput per format and compression against SimpleITK, "
                    "nibabel and the memory-copy floor; the whole R5 job; peak memory"},
 }
@@ -309,6 +312,10 @@ def write_markdown(results, path, charts_rel):
         lines.append(f"| {name} | {p['what']} | [{p['results']}]({charts_rel}/{p['results']}) | "
                      + (f"[{page}]({page})" if page else "-") +
                      f" | {p.get('date') or '-'} | {p.get('seconds', '-')} | {p.get('exit_code', '-')} |")
+    for name, p in results["parts"].items():
+        if PARTS[name].get("chart"):
+            chart, caption = PARTS[name]["chart"]
+            lines += ["", f"### {name}", "", f"![{name}]({charts_rel}/{chart})", "", caption]
     lines += ["", "## Error against time, every case", "",
               f"![error against time per case]({charts_rel}/overview_pareto.png)", "",
               "Red: fovea's methods; grey: the peers (SimpleITK/ITK, scipy, RTK). The line joins the Pareto front: "

@@ -164,25 +164,28 @@ def whole_jobs(args, work, r5_in):
 
 
 def memory(args, work):
-    """fovea's peak RSS on 512 x 512 x 120 int16 -> 0.7 mm int16 against its volumes as float (input + output)."""
+    """Each volume tool's peak RSS on 512 x 512 x 120 int16 against its volumes as float (input + output)."""
     size = "512,512,120" if not args.smoke else "64,64,16"
     src = os.path.join(work, "mem-in.nrrd")
     benchlib.run_measured([os.path.join(args.bin, "fovea-phantom"), "head", "--size", size, "--spacing", "0.5,0.5,1.5",
                            "--type", "int16", "-o", src, "--quiet"])
     out = os.path.join(work, "mem-out.nrrd")
+    jobs = [("resample-iso to 0.7 mm, int16", ["resample-iso", src, "--spacing", "0.7", "--type", "int16"]),
+            ("resample-iso to 0.7 mm, int16, gzip", ["resample-iso", src, "--spacing", "0.7", "--type", "int16", "--compress"]),
+            ("rotate-scaled 10 degrees about z, int16", ["rotate-scaled", src, "--rotate", "0,0,10", "--type", "int16"]),
+            ("fovea-volume-convert to int16 gzip", ["fovea-volume-convert", src, "--type", "int16", "--compress"])]
     rows = []
-    for compress in (False, True):
-        proc, _, rep = benchlib.run_tool_with_report([os.path.join(args.bin, "resample-iso"), src, "-o", out, "--spacing", "0.7",
-                                                      "--type", "int16", "--threads", str(THREADS), "--report",
-                                                      os.path.join(work, "mem.json"), "--quiet"] + (["--compress"] if compress else []),
-                                                     os.path.join(work, "mem.json"))
+    report = os.path.join(work, "mem.json")
+    for name, command in jobs:
+        command = [os.path.join(args.bin, command[0])] + command[1:] + ["-o", out, "--threads", str(THREADS), "--report", report, "--quiet"]
+        proc, _, rep = benchlib.run_tool_with_report(command, report)
         if proc.returncode != 0:
             raise RuntimeError(proc.stderr)
-        n_in = np.prod(rep["inputs"][0]["geometry"]["size"]) if rep.get("inputs") else 0
-        n_out = np.prod(rep["outputs"][0]["geometry"]["size"]) if rep.get("outputs") else 0
-        need = (float(n_in) + float(n_out)) * 4 / 2 ** 20
-        rows.append({"compress": compress, "peak_rss_mib": rep["peak_rss_mib"], "volumes_mib": need,
-                     "ratio": rep["peak_rss_mib"] / need if need else None})
+        n_in = float(np.prod(rep["inputs"][0]["geometry"]["size"]))
+        n_out = float(np.prod(rep["outputs"][0]["geometry"]["size"]))
+        # fovea-volume-convert's output is its input (one volume in memory).
+        need = (n_in + (0.0 if command[0].endswith("fovea-volume-convert") else n_out)) * 4 / 2 ** 20
+        rows.append({"job": name, "peak_rss_mib": rep["peak_rss_mib"], "volumes_mib": need, "ratio": rep["peak_rss_mib"] / need})
     return rows
 
 
@@ -252,11 +255,13 @@ def markdown(results, path, out_dir):
     for r in results["whole_job"]:
         L.append(f"| {r['input']} | {fmt_ms(r['fovea_process']['median'])} | {fmt_ms(r['sitk_job'])} | "
                  f"{r['fovea_process']['median'] / r['sitk_job']:.2f}x | {r['fovea_peak_rss_mib']:.0f} MiB | {r['fovea_bytes'] / r['sitk_bytes']:.3f} |")
-    L += ["", "## Peak memory", "", "resample-iso on 512 x 512 x 120 int16 to 0.7 mm int16: peak RSS (the report's `peak_rss_mib`) "
-          "against the input and output as float (what the volumes need).", "",
-          "| output | peak RSS | volumes | ratio |", "|---|---|---|---|"]
+    L += ["", "## Peak memory", "", "Each tool on 512 x 512 x 120 int16 (0.5 x 0.5 x 1.5 mm, the head phantom): peak RSS (the report's "
+          "`peak_rss_mib`, the whole process with its libraries) against the input and the output as float (what the volumes "
+          "need; fovea-volume-convert holds one, its output being its input). resample-iso frees its input once the first axis "
+          "has read it, so it can stay under 1; rotate-scaled's shears hold padded intermediates beside both.", "",
+          "| job | peak RSS | volumes | ratio |", "|---|---|---|---|"]
     for r in results["memory"]:
-        L.append(f"| {'gzip' if r['compress'] else 'raw'} | {r['peak_rss_mib']:.0f} MiB | {r['volumes_mib']:.0f} MiB | {r['ratio']:.2f} |")
+        L.append(f"| {r['job']} | {r['peak_rss_mib']:.0f} MiB | {r['volumes_mib']:.0f} MiB | {r['ratio']:.2f} |")
     L += ["", f"Run: {results['date']}, {results['machine'].get('cpu_model', '')}; "
           + ", ".join(f"{k} {v}" for k, v in results["versions"].items()), ""]
     with open(path + ".tmp", "w") as f:
