@@ -72,6 +72,21 @@ struct Payload {
                 std::memcpy(dest + i * sizeof(T), &v, sizeof(T));
             }
             return 0;
+        } else if constexpr (sizeof(T) <= 2) {
+            // The common case (int16 CT, uint8 masks) in float, branch-free so that it vectorises: round half to
+            // even by adding and taking away 1.5 * 2^23 (exact below 2^22, beyond which every value is clamped).
+            constexpr float lo = float(std::numeric_limits<T>::min()), hi = float(std::numeric_limits<T>::max());
+            constexpr float magic = 12582912.0f;
+            T* out = reinterpret_cast<T*>(dest);  // chunk buffers from operator new, offsets whole samples
+            std::size_t clamped_here = 0;
+            for (std::size_t i = 0; i < count; ++i) {
+                const float r = (in[i] + magic) - magic;
+                const float c = r < lo ? lo : (r > hi ? hi : r);
+                const bool finite = r == r;
+                clamped_here += !(finite && c == r);
+                out[i] = T(finite ? c : 0.0f);
+            }
+            return clamped_here;
         } else if constexpr (sizeof(T) <= 4) {
             // Round half to even by adding and taking away 1.5 * 2^52 in double (exact below 2^51, far beyond any
             // 32-bit type's range, and unlike std::nearbyint it vectorises: int16 output 0.7 -> GB/s).
