@@ -177,7 +177,10 @@ std::optional<ChunkIndex> read_chunk_index(std::FILE* in, std::uint64_t stream_b
     ChunkIndex index;
     index.chunk_bytes = le32(4);
     const std::size_t chunks = le32(8);
-    if (field + 4 != xlen || chunks == 0 || field != 8 + 4 * chunks || index.chunk_bytes == 0) return std::nullopt;
+    // fovea writes 4 MiB chunks; an index claiming chunks of more than 64 MiB is not fovea's (found by fuzzing: a
+    // flipped bit asked for a 2 GiB chunk buffer).
+    if (field + 4 != xlen || chunks == 0 || field != 8 + 4 * chunks || index.chunk_bytes == 0 || index.chunk_bytes > (std::size_t(64) << 20))
+        return std::nullopt;
     std::uint64_t at = 12 + xlen;
     for (std::size_t i = 0; i < chunks; ++i) {
         index.starts.push_back(at);

@@ -88,7 +88,7 @@ bool read_indexed_gzip(std::FILE* file, const PayloadSource& source, std::size_t
             throw std::runtime_error("truncated compressed sample data");
         // Whole chunks of float samples inflate into the volume itself; the rest goes through a chunk buffer.
         const bool direct = as_is && begin >= source.skip_inflated;
-        if (!direct) inflated[w].resize(chunk);
+        if (!direct) inflated[w].resize(bytes);
         unsigned char* target = direct ? reinterpret_cast<unsigned char*>(dest) + (begin - source.skip_inflated) : inflated[w].data();
         crcs[i] = deflate::inflate_chunk(packed[w].data(), in_bytes, target, bytes, i + 1 == chunks);
         if (direct) return;
