@@ -72,6 +72,15 @@ TEST_CASE("float volumes round-trip exactly through every format", "[io]") {
     CHECK(back.volume.metadata.at("modality") == "CT");
 }
 
+TEST_CASE("a plain NIfTI file named .nii.gz reads as it is, as ITK's reader reads it", "[io]") {
+    const Volume original = synthetic_volume();
+    const fs::path plain = scratch() / "plain.nii", misnamed = scratch() / "plain-misnamed.nii.gz";
+    io::write_volume(original, plain.string());
+    fs::copy_file(plain, misnamed, fs::copy_options::overwrite_existing);
+    const io::LoadedVolume back = io::read_volume(misnamed.string());
+    CHECK(back.volume.samples == original.samples);
+}
+
 TEST_CASE("integer outputs round and clamp, and count what they clamp", "[io]") {
     Volume v = synthetic_volume();
     v.samples[0] = 1e6f;

@@ -311,7 +311,15 @@ std::optional<PayloadSource> nifti_payload(const std::string& path, const nifti:
     source.file = path;
     source.type = *type;
     source.big_endian = h.swapped;
+    // A .nii.gz name on a plain file: ITK's reader (zlib's gzread) reads it as it is, and so does this.
+    bool gzip_magic = false;
     if (h.gzipped) {
+        unsigned char magic[2] = {0, 0};
+        std::ifstream in(path, std::ios::binary);
+        in.read(reinterpret_cast<char*>(magic), 2);
+        gzip_magic = magic[0] == 0x1f && magic[1] == 0x8b;
+    }
+    if (gzip_magic) {
         source.encoding = PayloadSource::Encoding::gzip;
         source.skip_inflated = std::uint64_t(h.vox_offset);
     } else {
