@@ -10,7 +10,6 @@
 
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
-#include "tools/volume_io/itk_geometry.hpp"
 #include "tools/volume_io/volume_io.hpp"
 #include "tools/volume_io/volume_writer.hpp"
 
@@ -34,10 +33,7 @@ void write_vector_volume(const VectorVolume& v, const std::string& path, const W
         throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' for a vector volume (use .nrrd, .nhdr, .mha or .mhd)");
     if (v.components.size() != components * v.geometry.voxel_count())
         throw std::logic_error("write_vector_volume: component count does not match the geometry");
-    Metadata metadata;
-    for (const Metadata* m : {&v.metadata, &extra})
-        for (const auto& [key, value] : *m)
-            if (key.rfind("ITK_", 0) != 0 && key.rfind("NRRD_", 0) != 0) metadata[key] = value;
+    const Metadata metadata = output_metadata(v.metadata, extra);
     files::PendingOutput pending(path, ".nrrd");
     WriteOptions float_options = options;
     float_options.type = PixelType::float32;

@@ -23,7 +23,6 @@
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
-#include "tools/volume_io/itk_geometry.hpp"
 #include "tools/volume_io/itk_readers.hpp"
 #include "tools/volume_io/library_chatter.hpp"
 #include "tools/common/tool.hpp"
@@ -616,15 +615,20 @@ LoadedVolume read_volume(const std::string& path, double max_bytes, int threads)
     return read_from(path, path, max_bytes, threads);
 }
 
+Metadata output_metadata(const Metadata& own, const Metadata& extra) {
+    Metadata out;
+    for (const Metadata* m : {&own, &extra})
+        for (const auto& [key, value] : *m)
+            if (!is_format_key(key)) out[key] = value;
+    return out;
+}
+
 WriteResult write_volume(const Volume& volume, const std::string& path, const WriteOptions& options, const Metadata& extra) {
     if (!is_volume_path(path))
         throw UsageError(path + ": unsupported volume format '" + files::extension_of(path) + "' (use " + volume_extensions_text + ")");
     if (volume.samples.size() != volume.geometry.voxel_count())
         throw std::logic_error("write_volume: sample count does not match the geometry");
-    Metadata metadata;
-    for (const Metadata* m : {&volume.metadata, &extra})
-        for (const auto& [key, value] : *m)
-            if (!is_format_key(key)) metadata[key] = value;
+    const Metadata metadata = output_metadata(volume.metadata, extra);
     files::PendingOutput pending(path, ".nrrd");
     WriteResult result;
     result.clamped = write_volume_file(volume, metadata, pending.write_path(), path, options);

@@ -62,6 +62,10 @@ struct WriteResult {
     std::size_t clamped = 0;  // samples rounded outside the type's range (or NaN) and clamped
 };
 
+// What an output's header carries: the volume's own key/values, then `extra` over them, without the keys the
+// formats write themselves (ITK_..., NRRD_...).
+Metadata output_metadata(const Metadata& own, const Metadata& extra);
+
 // Atomic: written to a temporary folder beside the target, then renamed.
 // `extra` key/values (provenance) are written after, and over, the volume's own.
 WriteResult write_volume(const Volume& volume, const std::string& path, const WriteOptions& options = {},
