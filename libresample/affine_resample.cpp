@@ -248,11 +248,11 @@ const char* affine_method_name(AffineMethod m) {
     return "?";
 }
 
-Volume resample_index_affine(const Volume& input, const IndexAffine& map, const Index3& out_size,
-                             const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
-                             AffineResampleReport* report) {
-    AffineResampleReport local;
-    AffineResampleReport& rep = report ? *report : local;
+namespace {
+
+// `consumed`: the caller's input (the same object as `input`) to free once read, or null.
+Volume index_affine(const Volume& input, Volume* consumed, const IndexAffine& map, const Index3& out_size,
+                    const AffineResampleOptions& options, fft::PlanCache& plans, int threads, AffineResampleReport& rep) {
     rep = {};
     const Index3 n = input.size();
     if (options.method != AffineMethod::freq) {
@@ -261,6 +261,7 @@ Volume resample_index_affine(const Volume& input, const IndexAffine& map, const 
         g.size = out_size;
         Volume out(g);
         rep.inside_samples = resample_spatial(input, map, out, options.method, options.fill, threads);
+        if (consumed) *consumed = Volume();
         return out;
     }
     std::array<bool, 3> flat{};
@@ -270,8 +271,10 @@ Volume resample_index_affine(const Volume& input, const IndexAffine& map, const 
     filters.sinc = options.sinc;
     for (int a = 0; a < 3; ++a)  // input axis a is the permuted volume's axis target_axis[a]
         if (options.spectrum_models[a]) filters.models[rep.factorization->permutation.target_axis[a]] = &*options.spectrum_models[a];
-    Volume out = beam_shear_resample(input, map.linear, map.offset, out_size, *rep.factorization, plans, threads, &rep.shear,
-                                     filters);
+    Volume out = consumed ? beam_shear_resample(std::move(*consumed), map.linear, map.offset, out_size, *rep.factorization,
+                                                plans, threads, &rep.shear, filters)
+                          : beam_shear_resample(input, map.linear, map.offset, out_size, *rep.factorization, plans,
+                                                threads, &rep.shear, filters);
     // Fill outside the input (ITK IsInsideBuffer: [-0.5, n - 0.5) per axis), as the spatial path does.
     std::vector<std::size_t> inside_per_row(out_size[1] * out_size[2], 0);
     parallel_for(out_size[1] * out_size[2], threads, [&](std::size_t row) {
@@ -287,6 +290,22 @@ Volume resample_index_affine(const Volume& input, const IndexAffine& map, const 
     return out;
 }
 
+}  // namespace
+
+Volume resample_index_affine(const Volume& input, const IndexAffine& map, const Index3& out_size,
+                             const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
+                             AffineResampleReport* report) {
+    AffineResampleReport local;
+    return index_affine(input, nullptr, map, out_size, options, plans, threads, report ? *report : local);
+}
+
+Volume resample_index_affine(Volume&& input, const IndexAffine& map, const Index3& out_size,
+                             const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
+                             AffineResampleReport* report) {
+    AffineResampleReport local;
+    return index_affine(input, &input, map, out_size, options, plans, threads, report ? *report : local);
+}
+
 Volume resample_affine(const Volume& input, const Geometry& output, const AffineTransform& t,
                        const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
                        AffineResampleReport* report) {
@@ -294,6 +313,17 @@ Volume resample_affine(const Volume& input, const Geometry& output, const Affine
                                        threads, report);
     out.geometry = output;
     out.metadata = input.metadata;
+    return out;
+}
+
+Volume resample_affine(Volume&& input, const Geometry& output, const AffineTransform& t,
+                       const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
+                       AffineResampleReport* report) {
+    const IndexAffine map = index_space_map(input.geometry, output, t);
+    auto metadata = std::move(input.metadata);
+    Volume out = resample_index_affine(std::move(input), map, output.size, options, plans, threads, report);
+    out.geometry = output;
+    out.metadata = std::move(metadata);
     return out;
 }
 

@@ -80,9 +80,16 @@ struct AffineResampleReport {
 Volume resample_affine(const Volume& input, const Geometry& output, const AffineTransform& t,
                        const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
                        AffineResampleReport* report = nullptr);
+// The same, freeing the input as soon as nothing reads it (freq: after the first shear pass).
+Volume resample_affine(Volume&& input, const Geometry& output, const AffineTransform& t,
+                       const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
+                       AffineResampleReport* report = nullptr);
 
 // Index-space core of resample_affine (the output gets `out_size` and no geometry).
 Volume resample_index_affine(const Volume& input, const IndexAffine& map, const Index3& out_size,
+                             const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
+                             AffineResampleReport* report = nullptr);
+Volume resample_index_affine(Volume&& input, const IndexAffine& map, const Index3& out_size,
                              const AffineResampleOptions& options, fft::PlanCache& plans, int threads,
                              AffineResampleReport* report = nullptr);
 

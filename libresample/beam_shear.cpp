@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 
@@ -69,55 +70,44 @@ std::vector<Vec3> box_corners(const Vec3& lo, const Vec3& hi) {
     return c;
 }
 
-// Every beam along `axis` of `in` resampled into `out` by op, beam b shifted by offset_of(b's other coordinates).
-void apply_sheared(const Volume& in, Volume& out, int axis, const FrequencyAxisResampler& op, const Vec3& shear,
-                   int threads) {
-    const Index3& n = in.size();
-    const Index3& no = out.size();
-    std::size_t inner = 1, outer = 1;
-    for (int a = 0; a < axis; ++a) inner *= n[a];
-    for (int a = axis + 1; a < 3; ++a) outer *= n[a];
-    const std::size_t m = n[axis], mo = no[axis];
-    const std::size_t batch = std::max<std::size_t>(1, op.max_batch());
-    const bool rows = inner == 1;
-    const std::size_t beams_per_block = rows ? outer : inner;
-    const std::size_t batches = (beams_per_block + batch - 1) / batch;
-    const std::size_t items = rows ? batches : outer * batches;
-    // Beam coordinates: (inner index, outer index) -> the two other axes.
-    const int first_other = axis == 0 ? 1 : 0, second_other = axis == 2 ? 1 : 2;
+// Samples of a grid inside a buffer: sample (i, j, k) at data[i * stride[0] + j * stride[1] + k * stride[2]].
+// The intermediates share one buffer of the largest extents, so a pass runs in place.
+struct StridedView {
+    float* data = nullptr;
+    Index3 size{1, 1, 1};
+    std::array<std::ptrdiff_t, 3> stride{1, 1, 1};
+};
 
-    std::vector<std::unique_ptr<AxisWorkspace>> workspaces(worker_count(items, threads));
+StridedView contiguous_view(const Volume& v) {
+    const Index3& n = v.size();
+    return {const_cast<float*>(v.samples.data()), n, {1, std::ptrdiff_t(n[0]), std::ptrdiff_t(n[0] * n[1])}};
+}
+
+// Every beam along `axis` of `in` resampled into `out` by op, beam b shifted by offset_of(b's other coordinates).
+// `in` and `out` may be the same buffer: the operator reads a batch's beams whole before it writes them, and
+// batches are disjoint beams.
+void apply_sheared(const StridedView& in, const StridedView& out, int axis, const FrequencyAxisResampler& op,
+                   const Vec3& shear, int threads) {
+    // Beams run along the first other axis within a batch (their stride), blocks along the second.
+    const int o1 = axis == 0 ? 1 : 0, o2 = axis == 2 ? 1 : 2;
+    const std::size_t beams = in.size[o1], blocks = in.size[o2];
+    const std::size_t batch = std::max<std::size_t>(1, op.max_batch());
+    const std::size_t batches = (beams + batch - 1) / batch;
+
+    std::vector<std::unique_ptr<AxisWorkspace>> workspaces(worker_count(blocks * batches, threads));
     for (auto& ws : workspaces) ws = op.make_workspace();
     std::vector<std::vector<double>> offsets(workspaces.size(), std::vector<double>(batch));
 
-    parallel_for_worker(items, threads, [&](std::size_t item, std::size_t worker) {
-        const std::size_t block = rows ? 0 : item / batches;
-        const std::size_t first = (rows ? item : item % batches) * batch;
-        const std::size_t count = std::min(batch, beams_per_block - first);
+    parallel_for_worker(blocks * batches, threads, [&](std::size_t item, std::size_t worker) {
+        const std::size_t block = item / batches, first = (item % batches) * batch;
+        const std::size_t count = std::min(batch, beams - first);
         std::vector<double>& off = offsets[worker];
-        for (std::size_t b = 0; b < count; ++b) {
-            std::size_t c1, c2;  // coordinates along first_other, second_other
-            if (rows) {
-                c1 = (first + b) % n[1];
-                c2 = (first + b) / n[1];
-            } else if (axis == 1) {
-                c1 = first + b;  // x
-                c2 = block;      // z
-            } else {
-                c1 = (first + b) % n[0];
-                c2 = (first + b) / n[0];
-            }
-            off[b] = shear[first_other] * double(c1) + shear[second_other] * double(c2);
-        }
-        if (rows) {
-            BeamsIn src{in.samples.data() + first * m, 1, std::ptrdiff_t(m), count};
-            BeamsOut dst{out.samples.data() + first * mo, 1, std::ptrdiff_t(mo), count};
-            op.apply_with_offsets(src, dst, *workspaces[worker], off.data());
-        } else {
-            BeamsIn src{in.samples.data() + block * m * inner + first, std::ptrdiff_t(inner), 1, count};
-            BeamsOut dst{out.samples.data() + block * mo * inner + first, std::ptrdiff_t(inner), 1, count};
-            op.apply_with_offsets(src, dst, *workspaces[worker], off.data());
-        }
+        for (std::size_t b = 0; b < count; ++b) off[b] = shear[o1] * double(first + b) + shear[o2] * double(block);
+        const std::ptrdiff_t at_in = std::ptrdiff_t(first) * in.stride[o1] + std::ptrdiff_t(block) * in.stride[o2];
+        const std::ptrdiff_t at_out = std::ptrdiff_t(first) * out.stride[o1] + std::ptrdiff_t(block) * out.stride[o2];
+        BeamsIn src{in.data + at_in, in.stride[axis], in.stride[o1], count};
+        BeamsOut dst{out.data + at_out, out.stride[axis], out.stride[o1], count};
+        op.apply_with_offsets(src, dst, *workspaces[worker], off.data());
     });
 }
 
@@ -186,9 +176,10 @@ std::vector<Grid> plan_grids(const std::vector<OffsetPass>& passes, const Index3
     return grids;
 }
 
-// One pass: every beam along the pass axis of `in` (grid gi) into a new volume of grid go.
-Volume run_pass(const Volume& in, const OffsetPass& p, const Grid& gi, const Grid& go, fft::PlanCache& plans, int threads,
-                BeamShearStats& st, bool count_input, bool sinc, const SpectrumModel* model) {
+// One pass: every beam along the pass axis of `in` (grid gi) into `out` (grid go; the same buffer from the
+// second pass on).
+void run_pass(const StridedView& in, const StridedView& out, const OffsetPass& p, const Grid& gi, const Grid& go,
+              fft::PlanCache& plans, int threads, BeamShearStats& st, bool sinc, const SpectrumModel* model) {
     const int a = p.pass.axis;
     const double scale = p.pass.scale();
     // Buffer position along a of sample j of the beam at buffer coordinates i (other axes):
@@ -206,22 +197,25 @@ Volume run_pass(const Volume& in, const OffsetPass& p, const Grid& gi, const Gri
     const FrequencyAxisResampler op(map, options, plans);
     st.evaluation.push_back(op.uses_chirpz() ? "chirpz" : "fftw");
     st.filter.push_back(options.gain.empty() ? spectral_window_name(options.window) : "spectrum-matched");
-    Geometry g = in.geometry;
-    g.size = go.size;
-    Volume out(g);
-    // Live now: the pass's source (unless it is the caller's input) and its result.
-    st.peak_buffer_samples = std::max(st.peak_buffer_samples, (count_input ? in.samples.size() : 0) + out.samples.size());
     apply_sheared(in, out, a, op, shear, threads);
-    return out;
 }
 
-}  // namespace
+// The buffer's samples of `size` moved to the front, x fastest: rows only move down (the strides shrink), in order.
+void compact(AlignedVector<float>& buffer, const StridedView& v) {
+    const Index3& n = v.size;
+    for (std::size_t k = 0; k < n[2]; ++k)
+        for (std::size_t j = 0; j < n[1]; ++j) {
+            const float* from = buffer.data() + std::ptrdiff_t(j) * v.stride[1] + std::ptrdiff_t(k) * v.stride[2];
+            float* to = buffer.data() + (k * n[1] + j) * n[0];
+            if (from != to) std::memmove(to, from, n[0] * sizeof(float));
+        }
+    buffer.resize(n[0] * n[1] * n[2]);
+}
 
-Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
-                           const ShearFactorization& f, fft::PlanCache& plans, int threads, BeamShearStats* stats,
-                           const BeamShearFilters& filters) {
-    BeamShearStats local;
-    BeamShearStats& st = stats ? *stats : local;
+// `consumed`: the caller's input (the same object as `input`), freed once nothing reads it; or null.
+Volume shear_passes(const Volume& input, Volume* consumed, const Mat3& linear, const Vec3& offset, const Index3& out_size,
+                    const ShearFactorization& f, fft::PlanCache& plans, int threads, BeamShearStats& st,
+                    const BeamShearFilters& filters) {
     st = {};
     const Mat3 composed = composed_matrix(f);
     for (int i = 0; i < 3; ++i)
@@ -232,12 +226,29 @@ Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& 
     // Exact permutation: v = P w + s, so w = P^T L u + P^T (b - s).
     const Vec3 b = multiply(transpose(f.permutation.matrix()), offset - f.permutation.offset(input.size()));
     std::unique_ptr<Volume> permuted;
-    if (!f.permutation.identity()) permuted = std::make_unique<Volume>(permuted_copy(input, f.permutation, threads));
+    if (!f.permutation.identity()) {
+        permuted = std::make_unique<Volume>(permuted_copy(input, f.permutation, threads));
+        if (consumed) *consumed = Volume();
+    }
     const Volume& source = permuted ? *permuted : input;
+    Geometry geometry = source.geometry;
+    geometry.size = out_size;
 
     const std::vector<OffsetPass> passes = passes_with_shifts(f, b, source.size(), out_size);
     const std::vector<Grid> grids = plan_grids(passes, source.size(), out_size);
-    if (passes.empty()) return permuted ? std::move(*permuted) : input;  // identity after the permutation
+    if (passes.empty()) {  // identity after the permutation
+        if (permuted) return std::move(*permuted);
+        return consumed ? std::move(*consumed) : input;
+    }
+
+    // One buffer holds every intermediate and the output: the largest extent of each axis over them.
+    Index3 extent{1, 1, 1};
+    for (std::size_t k = 1; k < grids.size(); ++k)
+        for (int a = 0; a < 3; ++a) extent[a] = std::max(extent[a], grids[k].size[a]);
+    for (std::size_t k = 1; k + 1 < grids.size(); ++k) st.intermediate_sizes.push_back(grids[k].size);
+    AlignedVector<float> buffer(extent[0] * extent[1] * extent[2]);  // each pass writes all it later reads
+    const std::array<std::ptrdiff_t, 3> stride{1, std::ptrdiff_t(extent[0]), std::ptrdiff_t(extent[0] * extent[1])};
+    st.peak_buffer_samples = buffer.size() + (permuted ? source.samples.size() : 0);
 
     std::array<bool, 3> resampled{};  // an axis' model holds for its first pass only
     auto model_for = [&](const OffsetPass& p) {
@@ -246,15 +257,36 @@ Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& 
         resampled[a] = true;
         return m;
     };
-    Volume current = run_pass(source, passes[0], grids[0], grids[1], plans, threads, st, bool(permuted), filters.sinc,
-                              model_for(passes[0]));
-    permuted.reset();
-    for (std::size_t k = 2; k <= passes.size(); ++k) {
-        st.intermediate_sizes.push_back(grids[k - 1].size);
-        current = run_pass(current, passes[k - 1], grids[k - 1], grids[k], plans, threads, st, true, filters.sinc,
-                           model_for(passes[k - 1]));
+    for (std::size_t k = 1; k <= passes.size(); ++k) {
+        const StridedView in = k == 1 ? contiguous_view(source) : StridedView{buffer.data(), grids[k - 1].size, stride};
+        const StridedView out{buffer.data(), grids[k].size, stride};
+        run_pass(in, out, passes[k - 1], grids[k - 1], grids[k], plans, threads, st, filters.sinc, model_for(passes[k - 1]));
+        if (k == 1) {
+            permuted.reset();
+            if (consumed) *consumed = Volume();
+        }
     }
-    return current;
+    compact(buffer, {buffer.data(), out_size, stride});
+    Volume out;
+    out.geometry = geometry;
+    out.samples = std::move(buffer);
+    return out;
+}
+
+}  // namespace
+
+Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
+                           const ShearFactorization& f, fft::PlanCache& plans, int threads, BeamShearStats* stats,
+                           const BeamShearFilters& filters) {
+    BeamShearStats local;
+    return shear_passes(input, nullptr, linear, offset, out_size, f, plans, threads, stats ? *stats : local, filters);
+}
+
+Volume beam_shear_resample(Volume&& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
+                           const ShearFactorization& f, fft::PlanCache& plans, int threads, BeamShearStats* stats,
+                           const BeamShearFilters& filters) {
+    BeamShearStats local;
+    return shear_passes(input, &input, linear, offset, out_size, f, plans, threads, stats ? *stats : local, filters);
 }
 
 }  // namespace fovea

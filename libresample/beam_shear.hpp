@@ -47,13 +47,19 @@ struct BeamShearStats {
     std::vector<Index3> intermediate_sizes;  // after the permutation, after each pass but the last
     std::vector<std::string> evaluation;     // per pass: "fftw" or "chirpz"
     std::vector<std::string> filter;         // per pass: the window's name or "spectrum-matched"
-    std::size_t peak_buffer_samples = 0;     // largest sum of live buffers (not counting the input)
+    std::size_t peak_buffer_samples = 0;     // live buffers besides the input: the shared one (and a permuted copy)
 };
 
 // Samples only: the result has out_size and the input's spacing; the caller
 // sets the geometry. plans: single-threaded (threads = 1); `threads` workers
-// run batches of beams.
+// run batches of beams. The intermediates and the output share one buffer of
+// their largest extents (each pass after the first runs in place), so the
+// memory is the input and that buffer; given as an rvalue, the input is freed
+// once the first pass (or the permutation) has read it.
 Volume beam_shear_resample(const Volume& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
+                           const ShearFactorization& factorization, fft::PlanCache& plans, int threads,
+                           BeamShearStats* stats = nullptr, const BeamShearFilters& filters = {});
+Volume beam_shear_resample(Volume&& input, const Mat3& linear, const Vec3& offset, const Index3& out_size,
                            const ShearFactorization& factorization, fft::PlanCache& plans, int threads,
                            BeamShearStats* stats = nullptr, const BeamShearFilters& filters = {});
 

@@ -4,6 +4,7 @@
 // resampling, against the analytic values of a band-limited object.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -400,5 +401,37 @@ TEST_CASE("intermediate buffers hold the sheared support and no more", "[rotate]
         CHECK(extent >= double(n) * (1.0 + h));
         CHECK(extent <= double(n) * (1.0 + h) + 7.0);
         CHECK(rep.shear.intermediate_sizes[0][std::size_t(1 - a)] == n);
+    }
+}
+
+TEST_CASE("the shears run in one shared buffer, and an rvalue input is freed", "[rotate][frequency]") {
+    fft::PlanCache plans(1, fft::Rigor::estimate);
+    const Geometry g = cube(40, 24);
+    Volume v(g);
+    for (std::size_t k = 0; k < 24; ++k)
+        for (std::size_t j = 0; j < 40; ++j)
+            for (std::size_t i = 0; i < 40; ++i) v.at(i, j, k) = float(std::sin(0.3 * double(i)) + 0.01 * double(j * k));
+    // 10 degrees (no permutation) and 100 degrees (a 90-degree permutation, then shears), with a scale that
+    // changes the extents along the way.
+    for (double degrees : {10.0, 100.0}) {
+        const AffineTransform t = motion(rotation_zyx(0, 0, degrees), {1.2, 0.9, 1}, g.centre());
+        const Geometry grid = bounding_grid(g, t, g.spacing);
+        AffineResampleReport rep;
+        const Volume shared = resample_affine(v, grid, t, {}, plans, 2, &rep);
+        REQUIRE(rep.factorization);
+        // The buffer holds each axis' largest extent over the intermediates and the output, and no more.
+        Index3 extent = grid.size;
+        for (const Index3& s : rep.shear.intermediate_sizes)
+            for (int a = 0; a < 3; ++a) extent[a] = std::max(extent[a], s[a]);
+        const std::size_t permuted = rep.factorization->permutation.identity() ? 0 : g.voxel_count();
+        CHECK(rep.shear.peak_buffer_samples == extent[0] * extent[1] * extent[2] + permuted);
+        CHECK(shared.samples.size() == grid.voxel_count());
+        // The same samples, bit for bit, when the input is handed over; it is empty afterwards.
+        Volume given = v;
+        const Volume consumed = resample_affine(std::move(given), grid, t, {}, plans, 2, nullptr);
+        CHECK(given.samples.empty());
+        REQUIRE(consumed.samples.size() == shared.samples.size());
+        CHECK(std::equal(consumed.samples.begin(), consumed.samples.end(), shared.samples.begin()));
+        CHECK(consumed.geometry.size == grid.size);
     }
 }

@@ -99,9 +99,28 @@ TEST_CASE("chunked deflate is one stream zlib reads, at every level, and the sam
     INFO("level " << level << (wrapper == deflate::Wrapper::gzip ? " gzip" : " zlib"));
     const std::vector<unsigned char> one = compressed(data, wrapper, level, 1);
     CHECK(zlib_inflate(one, data.size()) == data);
-    CHECK(compressed(data, wrapper, level, 3) == one);
+    const std::vector<unsigned char> three = compressed(data, wrapper, level, 3);
+    const std::size_t differs = std::size_t(std::mismatch(one.begin(), one.end(), three.begin(), three.end()).first - one.begin());
+    INFO("sizes " << one.size() << " and " << three.size() << ", first difference at byte " << differs);
+    CHECK(differs == one.size());
+    CHECK(three.size() == one.size());
     CHECK(one.size() <= deflate::compressed_bound(data.size(), wrapper));
     if (level > 0) CHECK(one.size() < data.size() * 9 / 10);
+}
+
+TEST_CASE("chunks are 1 MiB until the index would outgrow the gzip extra field, then whole MiB", "[deflate]") {
+    constexpr std::size_t mib = std::size_t(1) << 20, fits = (65535 - 4 - 8) / 4;  // chunks the FEXTRA field holds
+    CHECK(deflate::chunk_bytes_for(0) == mib);
+    CHECK(deflate::chunk_bytes_for(fits * mib) == mib);
+    CHECK(deflate::chunk_bytes_for(fits * mib + 1) == 2 * mib);
+    for (std::size_t total : {fits * mib + 1, std::size_t(1) << 40, (std::size_t(1) << 40) + 3}) {
+        const std::size_t chunk = deflate::chunk_bytes_for(total);
+        CHECK(chunk % mib == 0);
+        CHECK((total + chunk - 1) / chunk <= fits);
+    }
+    // The reader takes chunks up to 64 MiB: indexed (parallel) reads up to 1023 GiB, serial ones past that.
+    CHECK(deflate::chunk_bytes_for(std::size_t(1023) << 30) <= std::size_t(64) << 20);
+    CHECK(deflate::chunk_bytes_for(std::size_t(1) << 40) > std::size_t(64) << 20);
 }
 
 TEST_CASE("empty and one-byte payloads make valid streams", "[deflate]") {
@@ -113,7 +132,7 @@ TEST_CASE("empty and one-byte payloads make valid streams", "[deflate]") {
 }
 
 TEST_CASE("the gzip chunk index says where every chunk starts, and each chunk inflates alone to its bytes", "[deflate]") {
-    const std::vector<unsigned char> data = payload((std::size_t(9) << 20) + 12345);
+    const std::vector<unsigned char> data = payload((std::size_t(2) << 20) + 12345);  // 1 MiB chunks
     deflate::CompressResult r;
     const std::vector<unsigned char> stream = compressed(data, deflate::Wrapper::gzip, 1, 2, &r);
     const fs::path p = scratch_file("indexed.gz", stream);

@@ -204,7 +204,7 @@ Volume rotate_scaled_labels(ToolContext& ctx, const RotateScaledOptions& opt, co
 
 }  // namespace
 
-Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input, std::string* label_type) {
+Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, Volume input, std::string* label_type) {
     check_rotate_scaled_options(opt);
     const std::string culprit = opt.transform.empty() ? "--scale/--rotate/--axis" : opt.transform;
     const AffineTransform t = checked_transform(opt, input.geometry, &ctx);
@@ -234,7 +234,7 @@ Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Vol
     Volume out = [&] {
         auto stage = ctx.stage("resample");
         try {
-            return resample_affine(input, grid, t, ro, ctx.plans(1), ctx.threads(), &rep);
+            return resample_affine(std::move(input), grid, t, ro, ctx.plans(1), ctx.threads(), &rep);
         } catch (const std::invalid_argument& e) {
             throw InputError(culprit, e.what());
         }
@@ -263,7 +263,9 @@ void RotateScaledStep::check(const std::string& output, const std::vector<std::s
 Step::Estimate RotateScaledStep::estimate(const Geometry& input) const {
     const Geometry grid = rotate_scaled_grid(opt_, input, checked_transform(opt_, input, nullptr), nullptr);
     const double in = double(input.voxel_count()), out = double(grid.voxel_count());
-    return {4.0 * (in + 3.0 * std::max(in, out)), grid};
+    // The input and the shears' shared buffer (the intermediates' largest extents: a little over the larger of
+    // input and output); --labels holds a distance map and its resampling per label besides.
+    return {4.0 * (in + (opt_.labels ? 3.0 : 1.25) * std::max(in, out)), grid};
 }
 
 Volume RotateScaledStep::run(ToolContext& ctx, Volume input, const std::string& input_name, const std::string& output_path) {
@@ -271,8 +273,7 @@ Volume RotateScaledStep::run(ToolContext& ctx, Volume input, const std::string& 
     opt.input = input_name;
     apply_nan_policy(ctx, input, input_name, opt.nan);
     std::string label_type;
-    Volume output = rotate_scaled(ctx, opt, input, &label_type);
-    input = Volume();
+    Volume output = rotate_scaled(ctx, opt, std::move(input), &label_type);
     if (!output_path.empty()) {
         auto stage = ctx.stage("write");
         io::VolumeOutputOptions out = opt.out;

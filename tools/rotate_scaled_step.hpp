@@ -47,7 +47,8 @@ AffineTransform rotate_scaled_transform(const RotateScaledOptions& opt, const Ge
 // Reads the small side files (--transform, --reference header), resamples, reports the
 // factorization (order, shear factors, 90-degree split) in ctx.report_extra().
 // label_type: with --labels, the pixel type the output is written in (label_map.hpp).
-Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input, std::string* label_type = nullptr);
+// The input is taken by value and freed once the resampling has read it (move it in to save its memory).
+Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, Volume input, std::string* label_type = nullptr);
 
 extern const ToolInfo rotate_scaled_info;
 

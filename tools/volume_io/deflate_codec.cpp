@@ -15,9 +15,8 @@
 namespace fovea::io::deflate {
 namespace {
 
-// Large enough that a fresh history at each chunk costs nothing measurable (0.1 % of the size at 1 MiB on CT),
-// small enough that two threads keep a few of them in flight.
-constexpr std::size_t chunk_bytes = std::size_t(4) << 20;
+constexpr std::size_t max_indexed_chunks = (65535 - 4 - 8) / 4;
+
 
 std::size_t chunk_out_capacity(std::size_t bytes) {
     // Incompressible input goes out as stored blocks: 5 bytes per 64 KiB block, plus a block header's worth.
@@ -41,7 +40,9 @@ struct Chunk {
 };
 
 void compress_chunk(Chunk& c, bool last, int level, Wrapper wrapper) {
-    isal_zstream s;
+    // Zeroed first: isal_deflate_stateless_init leaves most of the state alone, and the stateless deflate reads
+    // some of it (valgrind: its match search depended on stack garbage, so the bytes varied from run to run).
+    isal_zstream s{};
     isal_deflate_stateless_init(&s);
     s.level = std::uint32_t(level);
     s.level_buf = c.level_buffer.empty() ? nullptr : c.level_buffer.data();
@@ -70,8 +71,6 @@ std::string inflate_problem(int status) {
     }
 }
 
-constexpr std::size_t max_indexed_chunks = (65535 - 4 - 8) / 4;
-
 void put_le32(unsigned char* p, std::uint32_t v) {
     for (int i = 0; i < 4; ++i) p[i] = static_cast<unsigned char>(v >> (8 * i));
 }
@@ -81,7 +80,17 @@ void put_be32(unsigned char* p, std::uint32_t v) {
 
 }  // namespace
 
+// 1 MiB: a fresh history at each chunk costs 0.1 % of the size on CT, and each thread's buffers (a raw and a
+// packed chunk) stay small beside the volume. Larger, in whole MiB, only where the index would not fit the
+// gzip header's extra field (volumes over 16 GiB). A whole number of MiB keeps every sample in one chunk.
+std::size_t chunk_bytes_for(std::size_t total) {
+    constexpr std::size_t mib = std::size_t(1) << 20;
+    const std::size_t mib_per_chunk = std::max<std::size_t>(1, (total + max_indexed_chunks * mib - 1) / (max_indexed_chunks * mib));
+    return mib_per_chunk * mib;
+}
+
 std::uint64_t compressed_bound(std::size_t total, Wrapper) {
+    const std::size_t chunk_bytes = chunk_bytes_for(total);
     const std::size_t chunks = std::max<std::size_t>(1, (total + chunk_bytes - 1) / chunk_bytes);
     return std::uint64_t(chunk_out_capacity(chunk_bytes)) * chunks + 18;
 }
@@ -94,11 +103,12 @@ CompressResult compress(std::size_t total, const Producer& produce, const Sink& 
         sink(data, bytes);
         written += bytes;
     };
+    const std::size_t chunk_bytes = chunk_bytes_for(total);
     const std::size_t chunks = std::max<std::size_t>(1, (total + chunk_bytes - 1) / chunk_bytes);
     if (wrapper == Wrapper::gzip) {
         // No name, no time stamp (identical inputs give identical files), unknown OS per RFC 1952; FEXTRA holds
-        // the chunk index when it fits (up to 16380 chunks: 64 GiB).
-        const bool indexed = chunks <= max_indexed_chunks;
+        // the chunk index (at most 16380 chunks).
+        const bool indexed = chunks <= max_indexed_chunks;  // always, by chunk_bytes_for
         const unsigned char header[10] = {0x1f, 0x8b, 8, std::uint8_t(indexed ? 4 : 0), 0, 0, 0, 0, 0, 255};
         emit(header, sizeof header);
         if (indexed) {
@@ -177,7 +187,7 @@ std::optional<ChunkIndex> read_chunk_index(std::FILE* in, std::uint64_t stream_b
     ChunkIndex index;
     index.chunk_bytes = le32(4);
     const std::size_t chunks = le32(8);
-    // fovea writes 4 MiB chunks; an index claiming chunks of more than 64 MiB is not fovea's (found by fuzzing: a
+    // fovea writes 1 MiB chunks (more past 16 GiB); an index claiming chunks of more than 64 MiB is not fovea's (found by fuzzing: a
     // flipped bit asked for a 2 GiB chunk buffer).
     if (field + 4 != xlen || chunks == 0 || field != 8 + 4 * chunks || index.chunk_bytes == 0 || index.chunk_bytes > (std::size_t(64) << 20))
         return std::nullopt;

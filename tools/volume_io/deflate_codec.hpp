@@ -59,6 +59,10 @@ std::uint32_t inflate_chunk(const unsigned char* in, std::size_t in_bytes, unsig
 // crc32 of a whole from its parts: crc32_combine.
 std::uint32_t combine_crc(std::uint32_t first, std::uint32_t second, std::uint64_t second_bytes);
 
+// The size of compress()'s chunks for a payload of `total` bytes: 1 MiB, more (whole MiB) only where the chunk
+// index would not fit a gzip header's extra field (over 16380 chunks).
+std::size_t chunk_bytes_for(std::size_t total);
+
 // An upper bound of compress()'s output size, for a header that must state it before the data (MetaImage).
 std::uint64_t compressed_bound(std::size_t total, Wrapper wrapper);
 
