@@ -118,22 +118,24 @@ VolumeSpectrum compute_spectrum(const Volume& v, const SpectrumOptions& options,
     std::array<std::vector<double>, 3> weights;
     for (int a = 0; a < 3; ++a) weights[a] = axis_weights(n[a], s.centre_index[a], s.padded[a], kernel, options, options.premultiply[std::size_t(a)]);
 
-    const std::size_t n0 = s.padded[0], n1 = s.padded[1], n2 = s.padded[2];
-    AlignedVector<float> padded(n0 * n1 * n2, 0.0f);
+    // In place: the padded real volume is written into the half spectrum's own buffer (rows of 2 (n0/2+1)
+    // floats), so the transform needs one volume-sized buffer, not two.
+    const std::size_t n0 = s.padded[0], n1 = s.padded[1], n2 = s.padded[2], row = 2 * (n0 / 2 + 1);
+    s.half.assign((n0 / 2 + 1) * n1 * n2, fft::Complex(0.0f));
+    float* padded = reinterpret_cast<float*>(s.half.data());
     parallel_for(n[2], threads, [&](std::size_t k) {
         const std::size_t pk = std::size_t(wrap_index(std::ptrdiff_t(k) - std::ptrdiff_t(s.centre_index[2]), std::ptrdiff_t(n2)));
         for (std::size_t j = 0; j < n[1]; ++j) {
             const std::size_t pj = std::size_t(wrap_index(std::ptrdiff_t(j) - std::ptrdiff_t(s.centre_index[1]), std::ptrdiff_t(n1)));
             const double wjk = weights[1][j] * weights[2][k];
-            float* row = padded.data() + n0 * (pj + n1 * pk);
+            float* out = padded + row * (pj + n1 * pk);
             for (std::size_t i = 0; i < n[0]; ++i) {
                 const std::size_t pi_ = std::size_t(wrap_index(std::ptrdiff_t(i) - std::ptrdiff_t(s.centre_index[0]), std::ptrdiff_t(n0)));
-                row[pi_] = float(double(v.at(i, j, k)) * weights[0][i] * wjk);
+                out[pi_] = float(double(v.at(i, j, k)) * weights[0][i] * wjk);
             }
         }
     });
-    s.half.assign((n0 / 2 + 1) * n1 * n2, fft::Complex(0.0f));
-    plans.r2c_3d(s.padded).execute(padded.data(), s.half.data());
+    plans.r2c(fft::layout_3d_in_place(s.padded), true).execute(padded, s.half.data());
     return s;
 }
 

@@ -158,6 +158,12 @@ Layout layout_2d(Kind kind, std::size_t nx, std::size_t ny) { return volume_layo
 
 Layout layout_3d(Kind kind, const Index3& shape) { return volume_layout(kind, shape, {2, 1, 0}, 0); }
 
+Layout layout_3d_in_place(const Index3& shape) {
+    const std::ptrdiff_t n0 = std::ptrdiff_t(shape[0]), n1 = std::ptrdiff_t(shape[1]), n2 = std::ptrdiff_t(shape[2]);
+    const std::ptrdiff_t h = n0 / 2 + 1;  // complex row length; the real row takes 2 h floats
+    return {{{n2, 2 * h * n1, h * n1}, {n1, 2 * h, h}, {n0, 1, 1}}, {}};
+}
+
 Plan::~Plan() {
     if (native_ == nullptr) return;
     const auto lock = lock_planner();

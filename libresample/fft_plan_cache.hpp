@@ -76,6 +76,9 @@ Layout layout_2d(Kind kind, std::size_t nx, std::size_t ny);
 // 3-D transform of an x-fastest volume; complex side half_shape(shape, 0) for
 // r2c/c2r.
 Layout layout_3d(Kind kind, const Index3& shape);
+// The same for an in-place r2c/c2r: the real side's rows padded to 2 (n0/2+1) floats, so that the real volume and
+// its half spectrum share one buffer of half_shape(shape, 0) complex elements.
+Layout layout_3d_in_place(const Index3& shape);
 
 class PlanCache;
 

@@ -163,29 +163,57 @@ def whole_jobs(args, work, r5_in):
     return rows
 
 
+def volumes_needed(tool, rep):
+    """MiB of the volumes a job must hold at once, as float: what it cannot do without."""
+    voxels = lambda size: float(np.prod(size))
+    n_in = voxels(rep["inputs"][0]["geometry"]["size"])
+    if tool == "fovea-volume-convert":  # its output is its input
+        return n_in * 4 / 2 ** 20
+    if tool in ("fvr-project", "wavelet-preview"):  # the input and its padded half spectrum (complex float)
+        p = rep["results"]["padded_size"]
+        return (n_in * 4 + (p[0] // 2 + 1) * p[1] * p[2] * 8) / 2 ** 20
+    if tool == "gradient-shade" and rep["outputs"][0]["path"].endswith(".nrrd"):  # three components per voxel
+        return n_in * 4 * 4 / 2 ** 20
+    return (n_in + voxels(rep["outputs"][0]["geometry"]["size"])) * 4 / 2 ** 20
+
+
 def memory(args, work):
-    """Each volume tool's peak RSS on 512 x 512 x 120 int16 against its volumes as float (input + output)."""
+    """Each volume tool's peak RSS on 512 x 512 x 120 int16 against what its volumes need, and the same tool's
+    peak on a 32^3 volume (its libraries and fixed buffers) to tell what the tool adds from what the process costs."""
     size = "512,512,120" if not args.smoke else "64,64,16"
-    src = os.path.join(work, "mem-in.nrrd")
-    benchlib.run_measured([os.path.join(args.bin, "fovea-phantom"), "head", "--size", size, "--spacing", "0.5,0.5,1.5",
-                           "--type", "int16", "-o", src, "--quiet"])
-    out = os.path.join(work, "mem-out.nrrd")
-    jobs = [("resample-iso to 0.7 mm, int16", ["resample-iso", src, "--spacing", "0.7", "--type", "int16"]),
-            ("resample-iso to 0.7 mm, int16, gzip", ["resample-iso", src, "--spacing", "0.7", "--type", "int16", "--compress"]),
-            ("rotate-scaled 10 degrees about z, int16", ["rotate-scaled", src, "--rotate", "0,0,10", "--type", "int16"]),
-            ("fovea-volume-convert to int16 gzip", ["fovea-volume-convert", src, "--type", "int16", "--compress"])]
+    src, small = os.path.join(work, "mem-in.nrrd"), os.path.join(work, "mem-small.nrrd")
+    phantom = os.path.join(args.bin, "fovea-phantom")
+    benchlib.run_measured([phantom, "head", "--size", size, "--spacing", "0.5,0.5,1.5", "--type", "int16", "-o", src, "--quiet"])
+    benchlib.run_measured([phantom, "head", "--size", "32,32,32", "--type", "int16", "-o", small, "--quiet"])
+    nrrd, png = os.path.join(work, "mem-out.nrrd"), os.path.join(work, "mem-out.png")
+    jobs = [("resample-iso to 0.7 mm, int16", ["resample-iso", "--spacing", "0.7", "--type", "int16"], nrrd),
+            ("resample-iso to 0.7 mm, int16, gzip", ["resample-iso", "--spacing", "0.7", "--type", "int16", "--compress"], nrrd),
+            ("rotate-scaled 10 degrees about z, int16", ["rotate-scaled", "--rotate", "0,0,10", "--type", "int16"], nrrd),
+            ("rotate-scaled 100 degrees about z (a permutation first), int16", ["rotate-scaled", "--rotate", "0,0,100", "--type", "int16"], nrrd),
+            ("fovea-volume-convert to int16 gzip", ["fovea-volume-convert", "--type", "int16", "--compress"], nrrd),
+            ("fvr-project, one view (PNG)", ["fvr-project"], png),
+            ("wavelet-preview, default levels (PNGs)", ["wavelet-preview"], png),
+            ("gradient-shade --gradient-out (3 floats per voxel)", ["gradient-shade"], None),
+            ("gradient-shade rendering, --iso 500 (PNG)", ["gradient-shade", "--iso", "500"], png)]
     rows = []
     report = os.path.join(work, "mem.json")
-    for name, command in jobs:
-        command = [os.path.join(args.bin, command[0])] + command[1:] + ["-o", out, "--threads", str(THREADS), "--report", report, "--quiet"]
-        proc, _, rep = benchlib.run_tool_with_report(command, report)
+
+    def run(command, input_path, output):
+        tool = os.path.join(args.bin, command[0])
+        out_flag = ["--gradient-out", nrrd] if output is None else ["-o", output]
+        full = [tool, input_path] + command[1:] + out_flag + ["--threads", str(THREADS), "--report", report, "--quiet"]
+        proc, _, rep = benchlib.run_tool_with_report(full, report)
         if proc.returncode != 0:
-            raise RuntimeError(proc.stderr)
-        n_in = float(np.prod(rep["inputs"][0]["geometry"]["size"]))
-        n_out = float(np.prod(rep["outputs"][0]["geometry"]["size"]))
-        # fovea-volume-convert's output is its input (one volume in memory).
-        need = (n_in + (0.0 if command[0].endswith("fovea-volume-convert") else n_out)) * 4 / 2 ** 20
-        rows.append({"job": name, "peak_rss_mib": rep["peak_rss_mib"], "volumes_mib": need, "ratio": rep["peak_rss_mib"] / need})
+            raise RuntimeError(f"{' '.join(full)}: {proc.stderr}")
+        return rep
+
+    for name, command, output in jobs:
+        rep = run(command, src, output)
+        base = run(command, small, output)["peak_rss_mib"]
+        need = volumes_needed(command[0], rep)
+        peak = rep["peak_rss_mib"]
+        rows.append({"job": name, "peak_rss_mib": peak, "volumes_mib": need, "ratio": peak / need,
+                     "small_volume_peak_mib": base, "added_ratio": (peak - base) / need})
     return rows
 
 
@@ -255,13 +283,16 @@ def markdown(results, path, out_dir):
     for r in results["whole_job"]:
         L.append(f"| {r['input']} | {fmt_ms(r['fovea_process']['median'])} | {fmt_ms(r['sitk_job'])} | "
                  f"{r['fovea_process']['median'] / r['sitk_job']:.2f}x | {r['fovea_peak_rss_mib']:.0f} MiB | {r['fovea_bytes'] / r['sitk_bytes']:.3f} |")
-    L += ["", "## Peak memory", "", "Each tool on 512 x 512 x 120 int16 (0.5 x 0.5 x 1.5 mm, the head phantom): peak RSS (the report's "
-          "`peak_rss_mib`, the whole process with its libraries) against the input and the output as float (what the volumes "
-          "need; fovea-volume-convert holds one, its output being its input). resample-iso frees its input once the first axis "
-          "has read it, so it can stay under 1; rotate-scaled's shears hold padded intermediates beside both.", "",
-          "| job | peak RSS | volumes | ratio |", "|---|---|---|---|"]
+    L += ["", "## Peak memory", "", "Each tool on 512 x 512 x 120 int16 (0.5 x 0.5 x 1.5 mm, the head phantom), 2 threads: peak RSS "
+          "(the report's `peak_rss_mib`, the whole process with its libraries), what its volumes need as float (input and "
+          "output; fovea-volume-convert holds one, its output being its input; fvr-project and wavelet-preview the input and "
+          "its padded half spectrum; --gradient-out the input and three components per voxel), and the same command on a "
+          "32^3 volume: the libraries' code and fixed tables (ITK, GDCM, OpenImageIO's string table), which no volume size "
+          "changes. \"added\" is (peak - that) / volumes: the memory the tool itself adds per volume byte.", "",
+          "| job | peak RSS | volumes | peak / volumes | same tool on 32^3 | added / volumes |", "|---|---|---|---|---|---|"]
     for r in results["memory"]:
-        L.append(f"| {r['job']} | {r['peak_rss_mib']:.0f} MiB | {r['volumes_mib']:.0f} MiB | {r['ratio']:.2f} |")
+        L.append(f"| {r['job']} | {r['peak_rss_mib']:.0f} MiB | {r['volumes_mib']:.0f} MiB | {r['ratio']:.2f} | "
+                 f"{r['small_volume_peak_mib']:.0f} MiB | {r['added_ratio']:.2f} |")
     L += ["", f"Run: {results['date']}, {results['machine'].get('cpu_model', '')}; "
           + ", ".join(f"{k} {v}" for k, v in results["versions"].items()), ""]
     with open(path + ".tmp", "w") as f:
