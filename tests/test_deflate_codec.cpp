@@ -15,14 +15,15 @@
 #include <vector>
 
 #include "tools/volume_io/deflate_codec.hpp"
+#include "tools/volume_io/payload_reader.hpp"
 
 namespace fs = std::filesystem;
 using namespace fovea::io;
 
 namespace {
 
-// A payload that compresses like a CT volume: smooth int16-like values with noise in the low bits, longer than
-// two 4 MiB chunks and not a multiple of one.
+// A payload that compresses like a CT volume: smooth int16-like values with noise in the low bits (callers take
+// a few 1 MiB chunks and not a whole number of them).
 std::vector<unsigned char> payload(std::size_t bytes) {
     std::vector<unsigned char> out(bytes);
     std::uint32_t state = 12345;
@@ -191,4 +192,87 @@ TEST_CASE("the inflater reads streams of other writers, concatenated gzip member
     zlib_stream[zlib_stream.size() - 1] ^= 1;
     CHECK_THROWS_WITH(inflater_read(scratch_file("bad.zlib", zlib_stream), deflate::Wrapper::zlib, data.size()),
                       Catch::Contains("checksum"));
+}
+
+namespace {
+
+// zlib's deflate with a full flush every `flush_every` bytes (as pigz-like writers do), or none (0).
+std::vector<unsigned char> zlib_with_flushes(const std::vector<unsigned char>& data, std::size_t flush_every) {
+    z_stream z{};
+    REQUIRE(deflateInit(&z, 1) == Z_OK);
+    std::vector<unsigned char> out(deflateBound(&z, uLong(data.size())) + 64 * (data.size() / 4096 + 1));
+    z.next_out = out.data();
+    z.avail_out = unsigned(out.size());
+    std::size_t at = 0;
+    while (at < data.size()) {
+        const std::size_t n = flush_every ? std::min(flush_every, data.size() - at) : data.size() - at;
+        z.next_in = const_cast<unsigned char*>(data.data() + at);
+        z.avail_in = unsigned(n);
+        at += n;
+        const int flush = at == data.size() ? Z_FINISH : Z_FULL_FLUSH;
+        REQUIRE(::deflate(&z, flush) == (flush == Z_FINISH ? Z_STREAM_END : Z_OK));
+    }
+    out.resize(z.total_out);
+    deflateEnd(&z);
+    return out;
+}
+
+// The samples of a zlib stream of float32 read through read_payload (MetaImage's path), on `threads` threads.
+std::vector<float> read_zlib_floats(const fs::path& p, std::size_t count, int threads) {
+    PayloadSource source;
+    source.file = p.string();
+    source.encoding = PayloadSource::Encoding::zlib;
+    source.type = PixelType::float32;
+    std::vector<float> out(count);
+    read_payload(source, count, out.data(), threads);
+    return out;
+}
+
+// Byte for byte (the payload's bytes taken as floats include NaN patterns, which == would call unequal).
+bool same_bytes(const std::vector<float>& read, const std::vector<unsigned char>& data) {
+    return read.size() * 4 <= data.size() && std::memcmp(read.data(), data.data(), read.size() * 4) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("a zlib stream fovea wrote is found to be in chunks and read a chunk per thread; others read whole", "[deflate]") {
+    const std::vector<unsigned char> data = payload((std::size_t(3) << 20) + 4000);  // 4 chunks of 1 MiB
+    const std::size_t count = data.size() / 4;
+    const std::vector<unsigned char> ours = compressed(data, deflate::Wrapper::zlib, 1, 2);
+    const fs::path p = scratch_file("ours.zlib", ours);
+    {
+        std::FILE* f = std::fopen(p.c_str(), "rb");
+        const auto index = deflate::find_flush_index(fileno(f), 0, ours.size(), data.size(), 2);
+        std::fclose(f);
+        REQUIRE(index);
+        CHECK(index->chunk_bytes == std::size_t(1) << 20);
+        REQUIRE(index->starts.size() == 5);
+        CHECK(index->starts.front() == 2);
+        CHECK(index->starts.back() + 4 == ours.size());
+    }
+    CHECK(same_bytes(read_zlib_floats(p, count, 2), data));
+    CHECK(same_bytes(read_zlib_floats(p, count, 1), data));
+
+    // zlib's own stream has no markers: no index, read whole.
+    const std::vector<unsigned char> plain = zlib_with_flushes(data, 0);
+    const fs::path q = scratch_file("plain.zlib", plain);
+    std::FILE* f = std::fopen(q.c_str(), "rb");
+    CHECK_FALSE(deflate::find_flush_index(fileno(f), 0, plain.size(), data.size(), 2));
+    std::fclose(f);
+    CHECK(same_bytes(read_zlib_floats(q, count, 2), data));
+
+    // Full flushes at other places, as many as fovea's would be: the guess fails its exact-length check, and the
+    // stream is read whole, correctly.
+    const std::vector<unsigned char> other = zlib_with_flushes(data, data.size() / 4 + 1);
+    const fs::path r = scratch_file("other.zlib", other);
+    f = std::fopen(r.c_str(), "rb");
+    const auto guessed = deflate::find_flush_index(fileno(f), 0, other.size(), data.size(), 2);
+    std::fclose(f);
+    CHECK(guessed);  // 3 markers, as fovea's 4 chunks would have
+    CHECK(same_bytes(read_zlib_floats(r, count, 2), data));
+
+    // A damaged stream of ours is refused (by the whole-stream read that the failed guess falls back to).
+    std::vector<unsigned char> damaged = ours;
+    damaged[damaged.size() - 1] ^= 1;
+    CHECK_THROWS_WITH(read_zlib_floats(scratch_file("damaged.zlib", damaged), count, 2), Catch::Contains("checksum"));
 }

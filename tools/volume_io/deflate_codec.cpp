@@ -10,6 +10,8 @@
 #include <memory>
 #include <string>
 
+#include <unistd.h>
+
 #include "libresample/parallel_for.hpp"
 
 namespace fovea::io::deflate {
@@ -168,6 +170,11 @@ std::uint32_t combine_crc(std::uint32_t first, std::uint32_t second, std::uint64
     return std::uint32_t(crc32_combine(first, second, z_off_t(second_bytes)));
 }
 
+std::uint32_t combine_check(Wrapper wrapper, std::uint32_t first, std::uint32_t second, std::uint64_t second_bytes) {
+    return wrapper == Wrapper::gzip ? combine_crc(first, second, second_bytes)
+                                    : std::uint32_t(adler32_combine(first, second, z_off_t(second_bytes)));
+}
+
 std::optional<ChunkIndex> read_chunk_index(std::FILE* in, std::uint64_t stream_bytes) {
     const long start = std::ftell(in);
     if (start < 0) return std::nullopt;
@@ -201,7 +208,51 @@ std::optional<ChunkIndex> read_chunk_index(std::FILE* in, std::uint64_t stream_b
     return index;
 }
 
-std::uint32_t inflate_chunk(const unsigned char* in, std::size_t in_bytes, unsigned char* out, std::size_t out_bytes, bool last) {
+std::optional<ChunkIndex> find_flush_index(int fd, std::uint64_t stream_start, std::uint64_t stream_bytes, std::uint64_t total,
+                                           int threads) {
+    static const unsigned char marker[4] = {0, 0, 0xff, 0xff};
+    const std::size_t chunk = chunk_bytes_for(total);
+    const std::uint64_t chunks = std::max<std::uint64_t>(1, (total + chunk - 1) / chunk);
+    if (chunks < 2 || chunks > max_indexed_chunks || stream_bytes < 2 + 4 + 4 * (chunks - 1)) return std::nullopt;
+    unsigned char header[2];
+    if (pread(fd, header, 2, off_t(stream_start)) != 2 || (header[0] & 0x0f) != 8 || (header[1] & 0x20) != 0 ||
+        ((unsigned(header[0]) << 8) | header[1]) % 31 != 0)
+        return std::nullopt;  // not a zlib header, or one with a preset dictionary
+    // Marker ends: where each chunk after the first starts. Each thread scans its share in blocks, the blocks
+    // overlapping by 3 bytes so that no marker falls between two.
+    const std::uint64_t first = 2, end = stream_bytes - 4, span = end - first;
+    const std::size_t workers = worker_count(std::size_t(std::min<std::uint64_t>(span / (1 << 20) + 1, 64)), threads);
+    std::vector<std::vector<std::uint64_t>> found(workers);
+    parallel_for(workers, int(workers), [&](std::size_t w) {
+        const std::uint64_t from = first + span * w / workers, to = first + span * (w + 1) / workers;
+        constexpr std::size_t block = std::size_t(1) << 20;
+        std::vector<unsigned char> buffer(block + 3);
+        for (std::uint64_t at = from; at < to; at += block) {
+            const std::size_t want = std::size_t(std::min<std::uint64_t>(block + 3, end - at));
+            if (want < 4) break;
+            if (pread(fd, buffer.data(), want, off_t(stream_start + at)) != ssize_t(want)) return;
+            const std::size_t starts_here = std::size_t(std::min<std::uint64_t>(block, to - at));  // marker starts this block owns
+            const unsigned char* p = buffer.data();
+            const unsigned char* stop = buffer.data() + want;
+            while ((p = static_cast<const unsigned char*>(memmem(p, std::size_t(stop - p), marker, 4))) != nullptr) {
+                if (std::size_t(p - buffer.data()) >= starts_here) break;
+                found[w].push_back(at + std::uint64_t(p - buffer.data()) + 4);
+                if (found[w].size() > chunks) return;  // more markers than chunks: not fovea's layout
+                p += 4;
+            }
+        }
+    });
+    ChunkIndex index;
+    index.chunk_bytes = chunk;
+    index.starts.push_back(first);
+    for (const auto& f : found) index.starts.insert(index.starts.end(), f.begin(), f.end());
+    if (index.starts.size() != chunks) return std::nullopt;
+    index.starts.push_back(end);
+    return index;
+}
+
+std::uint32_t inflate_chunk(const unsigned char* in, std::size_t in_bytes, unsigned char* out, std::size_t out_bytes, bool last,
+                            Wrapper check) {
     inflate_state z;
     isal_inflate_init(&z);
     z.crc_flag = ISAL_DEFLATE;
@@ -218,7 +269,7 @@ std::uint32_t inflate_chunk(const unsigned char* in, std::size_t in_bytes, unsig
                             : z.block_state == ISAL_BLOCK_NEW_HDR && in_bytes >= 4 && std::memcmp(in + in_bytes - 4, flush_marker, 4) == 0;
     if (z.avail_out != 0 || z.avail_in != 0 || !ended)
         throw StreamError("corrupt compressed sample data (a chunk does not match the stream's index)");
-    return crc32_gzip_refl(0, out, out_bytes);
+    return check == Wrapper::gzip ? crc32_gzip_refl(0, out, out_bytes) : isal_adler32(1, out, out_bytes);
 }
 
 struct Inflater::State {

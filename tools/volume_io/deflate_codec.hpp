@@ -52,12 +52,24 @@ struct ChunkIndex {
 // (the bytes from there to the end of the file). Leaves the position where it was.
 std::optional<ChunkIndex> read_chunk_index(std::FILE* in, std::uint64_t stream_bytes);
 
-// Inflates one indexed chunk: exactly `in_bytes` of raw deflate data into exactly `out_bytes`; returns its crc32.
-// Throws StreamError if the chunk is not that (a corrupt file or a wrong index).
-std::uint32_t inflate_chunk(const unsigned char* in, std::size_t in_bytes, unsigned char* out, std::size_t out_bytes, bool last);
+// The chunks of a zlib stream fovea wrote (no header field to hold an index): every chunk but the last ends in
+// a full flush's marker (00 00 ff ff), and all but the last inflate to chunk_bytes_for(total). The stream's
+// deflate data (after the 2-byte header, before the 4-byte trailer) are scanned for the marker on `threads`
+// threads; an index comes back only if exactly the expected number of markers is found. It is a guess that the
+// reader confirms: each chunk must inflate to exactly its length and the adler32 must match the trailer. Reads
+// with pread from `fd` at `stream_start` (the zlib header) for `stream_bytes`.
+std::optional<ChunkIndex> find_flush_index(int fd, std::uint64_t stream_start, std::uint64_t stream_bytes, std::uint64_t total,
+                                           int threads);
+
+// Inflates one indexed chunk: exactly `in_bytes` of raw deflate data into exactly `out_bytes`; returns its crc32
+// (gzip) or adler32 (zlib). Throws StreamError if the chunk is not that (a corrupt file or a wrong index).
+std::uint32_t inflate_chunk(const unsigned char* in, std::size_t in_bytes, unsigned char* out, std::size_t out_bytes, bool last,
+                            Wrapper check = Wrapper::gzip);
 
 // crc32 of a whole from its parts: crc32_combine.
 std::uint32_t combine_crc(std::uint32_t first, std::uint32_t second, std::uint64_t second_bytes);
+// The same for the wrapper's check: crc32 (gzip) or adler32 (zlib).
+std::uint32_t combine_check(Wrapper wrapper, std::uint32_t first, std::uint32_t second, std::uint64_t second_bytes);
 
 // The size of compress()'s chunks for a payload of `total` bytes: 1 MiB, more (whole MiB) only where the chunk
 // index would not fit a gzip header's extra field (over 16380 chunks).

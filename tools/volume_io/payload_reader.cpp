@@ -60,37 +60,31 @@ std::uint32_t le32(const unsigned char* p) {
     return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
 }
 
-// A gzip stream with fovea's chunk index (deflate_codec.hpp), inflated a chunk per thread straight into the
-// volume. False when the stream has no usable index (then it is read in one piece); throws on corrupt data.
-bool read_indexed_gzip(std::FILE* file, const PayloadSource& source, std::size_t count, float* dest, int threads) {
-    struct stat st;
-    if (fstat(fileno(file), &st) != 0 || std::uint64_t(st.st_size) < source.offset) return false;
-    const std::uint64_t stream_bytes = std::uint64_t(st.st_size) - source.offset;
-    const std::optional<deflate::ChunkIndex> index = deflate::read_chunk_index(file, stream_bytes);
-    if (!index) return false;
-    const std::size_t width = pixel_type_bytes(source.type), chunk = index->chunk_bytes, chunks = index->starts.size() - 1;
+std::uint32_t be32(const unsigned char* p) {
+    return std::uint32_t(p[0]) << 24 | std::uint32_t(p[1]) << 16 | std::uint32_t(p[2]) << 8 | std::uint32_t(p[3]);
+}
+
+// The stream's chunks (from `index`) inflated a chunk per thread straight into the volume; `check` is the
+// trailer's crc32 (gzip) or adler32 (zlib) of all `total` inflated bytes. Throws on corrupt data.
+void read_chunks(std::FILE* file, const PayloadSource& source, std::size_t count, float* dest, int threads,
+                 const deflate::ChunkIndex& index, deflate::Wrapper wrapper, std::uint32_t check) {
+    const std::size_t width = pixel_type_bytes(source.type), chunk = index.chunk_bytes, chunks = index.starts.size() - 1;
     const std::uint64_t total = source.skip_inflated + std::uint64_t(count) * width;
-    if (source.skip_inflated % width != 0 || chunk % width != 0 || total > std::uint64_t(chunk) * chunks ||
-        total <= std::uint64_t(chunk) * (chunks - 1))
-        return false;
-    unsigned char trailer[8];
-    if (pread(fileno(file), trailer, 8, off_t(source.offset + index->starts.back())) != 8 || le32(trailer + 4) != std::uint32_t(total))
-        return false;
     const bool as_is = source.type == PixelType::float32 && !source.big_endian && !source.scaling;
     const std::size_t workers = worker_count(chunks, threads);
     std::vector<std::vector<unsigned char>> packed(workers), inflated(workers);
-    std::vector<std::uint32_t> crcs(chunks);
+    std::vector<std::uint32_t> checks(chunks);
     parallel_for_worker(chunks, threads, [&](std::size_t i, std::size_t w) {
         const std::uint64_t begin = std::uint64_t(i) * chunk, bytes = std::min<std::uint64_t>(chunk, total - begin);
-        const std::uint64_t in_bytes = index->starts[i + 1] - index->starts[i];
+        const std::uint64_t in_bytes = index.starts[i + 1] - index.starts[i];
         packed[w].resize(in_bytes);
-        if (pread(fileno(file), packed[w].data(), in_bytes, off_t(source.offset + index->starts[i])) != ssize_t(in_bytes))
+        if (pread(fileno(file), packed[w].data(), in_bytes, off_t(source.offset + index.starts[i])) != ssize_t(in_bytes))
             throw std::runtime_error("truncated compressed sample data");
         // Whole chunks of float samples inflate into the volume itself; the rest goes through a chunk buffer.
         const bool direct = as_is && begin >= source.skip_inflated;
         if (!direct) inflated[w].resize(bytes);
         unsigned char* target = direct ? reinterpret_cast<unsigned char*>(dest) + (begin - source.skip_inflated) : inflated[w].data();
-        crcs[i] = deflate::inflate_chunk(packed[w].data(), in_bytes, target, bytes, i + 1 == chunks);
+        checks[i] = deflate::inflate_chunk(packed[w].data(), in_bytes, target, bytes, i + 1 == chunks, wrapper);
         if (direct) return;
         const std::uint64_t from = std::max<std::uint64_t>(begin, source.skip_inflated);
         if (from >= begin + bytes) return;
@@ -99,10 +93,45 @@ bool read_indexed_gzip(std::FILE* file, const PayloadSource& source, std::size_t
         if (source.big_endian && width > 1) swap_bytes(samples, n, width);
         convert(source.type, samples, n, dest + first, source.scaling);
     });
-    std::uint32_t crc = crcs[0];
+    std::uint32_t whole = checks[0];
     for (std::size_t i = 1; i < chunks; ++i)
-        crc = deflate::combine_crc(crc, crcs[i], std::min<std::uint64_t>(chunk, total - std::uint64_t(i) * chunk));
-    if (crc != le32(trailer)) throw deflate::StreamError("corrupt compressed sample data (checksum mismatch)");
+        whole = deflate::combine_check(wrapper, whole, checks[i], std::min<std::uint64_t>(chunk, total - std::uint64_t(i) * chunk));
+    if (whole != check) throw deflate::StreamError("corrupt compressed sample data (checksum mismatch)");
+}
+
+// Whether `index` can hold `total` inflated bytes: whole samples per chunk, the last chunk not empty.
+bool index_fits(const deflate::ChunkIndex& index, const PayloadSource& source, std::uint64_t total) {
+    const std::size_t width = pixel_type_bytes(source.type), chunk = index.chunk_bytes, chunks = index.starts.size() - 1;
+    return source.skip_inflated % width == 0 && chunk % width == 0 && total <= std::uint64_t(chunk) * chunks &&
+           total > std::uint64_t(chunk) * (chunks - 1);
+}
+
+// A gzip stream with fovea's chunk index (deflate_codec.hpp) or a zlib stream with fovea's full-flush chunks,
+// inflated a chunk per thread. False when the stream is not laid out so (then it is read in one piece).
+bool read_chunked(std::FILE* file, const PayloadSource& source, std::size_t count, float* dest, int threads) {
+    struct stat st;
+    if (fstat(fileno(file), &st) != 0 || std::uint64_t(st.st_size) < source.offset) return false;
+    const std::uint64_t stream_bytes = std::uint64_t(st.st_size) - source.offset;
+    const std::uint64_t total = source.skip_inflated + std::uint64_t(count) * pixel_type_bytes(source.type);
+    if (source.encoding == PayloadSource::Encoding::gzip) {
+        const std::optional<deflate::ChunkIndex> index = deflate::read_chunk_index(file, stream_bytes);
+        if (!index || !index_fits(*index, source, total)) return false;
+        unsigned char trailer[8];
+        if (pread(fileno(file), trailer, 8, off_t(source.offset + index->starts.back())) != 8 || le32(trailer + 4) != std::uint32_t(total))
+            return false;
+        read_chunks(file, source, count, dest, threads, *index, deflate::Wrapper::gzip, le32(trailer));
+        return true;
+    }
+    if (source.encoding != PayloadSource::Encoding::zlib || threads < 2) return false;
+    const std::optional<deflate::ChunkIndex> index = deflate::find_flush_index(fileno(file), source.offset, stream_bytes, total, threads);
+    if (!index || !index_fits(*index, source, total)) return false;
+    unsigned char trailer[4];
+    if (pread(fileno(file), trailer, 4, off_t(source.offset + index->starts.back())) != 4) return false;
+    try {
+        read_chunks(file, source, count, dest, threads, *index, deflate::Wrapper::zlib, be32(trailer));
+    } catch (const deflate::StreamError&) {
+        return false;  // the guess was wrong (another writer's flushes, or damage): the whole stream read in one piece decides
+    }
     return true;
 }
 
@@ -113,7 +142,7 @@ void read_payload(const PayloadSource& source, std::size_t count, float* dest, i
     if (!file) throw std::runtime_error("cannot open the sample data: " + std::string(std::strerror(errno)));
     if (source.offset > 0 && std::fseek(file.get(), long(source.offset), SEEK_SET) != 0)
         throw std::runtime_error("cannot seek to the sample data");
-    if (source.encoding == PayloadSource::Encoding::gzip && read_indexed_gzip(file.get(), source, count, dest, threads)) return;
+    if (source.encoding != PayloadSource::Encoding::raw && read_chunked(file.get(), source, count, dest, threads)) return;
     std::unique_ptr<deflate::Inflater> inflater;
     if (source.encoding != PayloadSource::Encoding::raw)
         inflater = std::make_unique<deflate::Inflater>(
