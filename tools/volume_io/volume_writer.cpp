@@ -2,7 +2,6 @@
 #include "tools/volume_io/volume_writer.hpp"
 
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <cerrno>
 #include <charconv>
@@ -79,12 +78,19 @@ struct Payload {
             constexpr float magic = 12582912.0f;
             T* out = reinterpret_cast<T*>(dest);  // chunk buffers from operator new, offsets whole samples
             std::size_t clamped_here = 0;
-            for (std::size_t i = 0; i < count; ++i) {
-                const float r = (in[i] + magic) - magic;
-                const float c = r < lo ? lo : (r > hi ? hi : r);
-                const bool finite = r == r;
-                clamped_here += !(finite && c == r);
-                out[i] = T(finite ? c : 0.0f);
+            // Counted in 32-bit lanes per block of 2^20: a size_t count made the vector loop widen every lane
+            // to 64 bits (half the speed).
+            for (std::size_t first = 0; first < count; first += std::size_t(1) << 20) {
+                const std::size_t last = std::min(count, first + (std::size_t(1) << 20));
+                std::uint32_t block_clamped = 0;
+                for (std::size_t i = first; i < last; ++i) {
+                    const float r = (in[i] + magic) - magic;
+                    const float c = r < lo ? lo : (r > hi ? hi : r);
+                    const bool finite = r == r;
+                    block_clamped += std::uint32_t(!(finite && c == r));
+                    out[i] = T(finite ? c : 0.0f);
+                }
+                clamped_here += block_clamped;
             }
             return clamped_here;
         } else if constexpr (sizeof(T) <= 4) {
@@ -246,7 +252,8 @@ std::uint64_t write_payload(OutputFile& out, Payload& payload, const std::string
         out.write(payload.samples, payload.bytes());
         return total;
     }
-    // Typed: a few MiB at a time, converted on every thread.
+    // Typed: a few MiB at a time, converted on every thread. (Converting the next block while writing this one
+    // measured no faster on 2 cores: 41 against 42 ms for 56 MB of int16.)
     constexpr std::size_t block = std::size_t(8) << 20;
     std::vector<unsigned char> buffer(std::min(block, payload.bytes()));
     for (std::size_t offset = 0; offset < payload.bytes(); offset += block) {
