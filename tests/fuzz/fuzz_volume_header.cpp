@@ -29,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     try {
         fovea::io::read_volume_info(file.string());
-        fovea::io::read_volume(file.string());
+        fovea::io::read_volume(file.string(), 0.0, 2);  // 2 threads: the chunked gzip and zlib paths too
     } catch (const fovea::InputError&) {
     } catch (const fovea::UsageError&) {
     }
