@@ -125,6 +125,12 @@ fovea_expect_failure(unreadable-folder 1 "a-folder.nrrd: a folder with no DICOM 
   OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/a-folder.nrrd -o ${OUT})
 fovea_expect_failure(unknown-format 1 "no-extension: not a NRRD, MetaImage or NIfTI volume"
   INPUT ${BAD}/no-extension OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/no-extension -o ${OUT})
+# Found by fuzzing: a damaged .nhdr with "DICM" in it made ITK's factory try GDCM, whose assertion aborted the
+# process (exit 134); only the reader the name asks for may look at it.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/volume_header/found-gdcm-abort fuzz_gdcm_abort OFFSET 1)
+file(WRITE ${BAD}/dicm-inside.nhdr "${fuzz_gdcm_abort}")
+fovea_expect_failure(damaged-nhdr-with-dicm 1 "dicm-inside.nhdr: unreadable header: "
+  INPUT ${BAD}/dicm-inside.nhdr COMMAND fovea-volume-info ${BAD}/dicm-inside.nhdr)
 fovea_expect_failure(garbage-nrrd-header 1 "garbage.nrrd: not a NRRD, MetaImage or NIfTI volume"
   INPUT ${BAD}/garbage.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/garbage.nrrd -o ${OUT})
 fovea_expect_failure(garbage-mha-header 1 "garbage.mha: unreadable header: MetaImage NDims must be positive integers$"

@@ -5,6 +5,9 @@
 #include <itkImage.h>
 #include <itkImageFileReader.h>
 #include <itkImageIOFactory.h>
+#include <itkMetaImageIO.h>
+#include <itkNiftiImageIO.h>
+#include <itkNrrdImageIO.h>
 #include <itkMetaDataObject.h>
 
 #include <algorithm>
@@ -328,6 +331,16 @@ std::optional<PayloadSource> nifti_payload(const std::string& path, const nifti:
     return source;
 }
 
+// The reader the file's name asks for, and no other: ITK's factory would go on to ask every reader it has,
+// and GDCM's aborts the process on some bytes (found by fuzzing: a damaged .nhdr holding "DICM").
+itk::ImageIOBase::Pointer io_for_name(const std::string& path) {
+    const std::string ext = files::extension_of(path);
+    if (ext == ".nrrd" || ext == ".nhdr") return itk::NrrdImageIO::New().GetPointer();
+    if (ext == ".mha" || ext == ".mhd") return itk::MetaImageIO::New().GetPointer();
+    if (nifti::is_nifti_path(path)) return itk::NiftiImageIO::New().GetPointer();
+    return nullptr;
+}
+
 OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (const std::string problem = nrrd_header_problem(path); !problem.empty()) throw InputError(shown_name, "unreadable header: " + problem);
     const std::optional<metaimage::Header> metaimage_header = checked_metaimage_header(shown_name, path);
@@ -335,9 +348,9 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     const std::optional<nifti::GeometryChoice> nifti_geometry =
         checked ? std::optional<nifti::GeometryChoice>(checked->geometry) : std::nullopt;
     LibraryChatter chatter;
-    itk::ImageIOBase::Pointer io =
-        itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::CommonEnums::IOFileMode::ReadMode);
-    if (!io) throw InputError(shown_name, "not a NRRD, MetaImage or NIfTI volume (unknown format or unreadable header)");
+    itk::ImageIOBase::Pointer io = io_for_name(path);
+    if (!io || !io->CanReadFile(path.c_str()))
+        throw InputError(shown_name, "not a NRRD, MetaImage or NIfTI volume (unknown format or unreadable header)");
     try {
         io->SetFileName(path);
         io->ReadImageInformation();
