@@ -76,14 +76,17 @@ function(fovea_pipeline_golden name spec output)
             -DRTOL=${G_RTOL} -DATOL=${G_ATOL} -DCOMPARE_ARGS=--ignore-metadata -P ${CMAKE_CURRENT_SOURCE_DIR}/golden/run_golden.cmake)
   set_tests_properties("golden: pipeline_${name}" PROPERTIES LABELS "golden;realdata")
 endfunction()
+# Tolerances derived as cli_tests.cmake says: an int16 output (ATOL 1: a .5 boundary may round either way);
+# the check image's [0, 1] shades of a freq resampling (4 eps L max|volume| / window width, L 40, about 1e-5:
+# ATOL 1e-4); FVR on the EPI (L about 40, max|b| 80720: 4 eps L max|b| = 0.77).
 fovea_pipeline_golden(slice_interpolation_chest slice-interpolation ct_chest_ctchest4_iso.nrrd
-  --input ${CHEST} --set iso.spacing=24.375,24.375,2.5 --set iso.clamp=true RTOL 1e-5 ATOL 1.0)
+  --input ${CHEST} --set iso.spacing=24.375,24.375,2.5 --set iso.clamp=true RTOL 0 ATOL 1.0)
 fovea_pipeline_golden(registration_epi_check registration-resampling mr_epi_oblique_aniso_vox_check.nrrd
   --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd --set vars.transform=${PIPELINES}/data/example-rigid.tfm
-  --set vars.reference=${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd --set check.save={stem}_check.nrrd RTOL 1e-5 ATOL 1e-4)
+  --set vars.reference=${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd --set check.save={stem}_check.nrrd RTOL 0 ATOL 1e-4)
 fovea_pipeline_golden(xray_preview_epi_frontal xray-preview mr_epi_oblique_aniso_vox_frontal.nrrd
   --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd --set frontal.save={stem}_frontal.nrrd --set frontal.detector=48
-  --set lateral.detector=48 --set progressive.detector=48 RTOL 1e-4 ATOL 1.0)
+  --set lateral.detector=48 --set progressive.detector=48 RTOL 0 ATOL 0.77)
 
 # The Snakemake export, run by Snakemake itself (from PyPI, in a virtual environment kept in the build folder).
 add_test(NAME "pipeline: exported Snakemake workflow equals the direct batch"

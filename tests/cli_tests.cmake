@@ -6,16 +6,23 @@ set(BAD ${CMAKE_CURRENT_BINARY_DIR}/bad-inputs)
 file(MAKE_DIRECTORY ${WORK} ${BAD})
 
 # --- Golden files (tests/golden/*.nrrd; ./dev goldens regenerates them on purpose) ---
-# fovea_golden(NAME TOOL ARGS... [RTOL r] [ATOL a]) with tolerances suited to
-# float maths: the phantoms are sums of float-rounded double expressions
-# (rtol 1e-6); FFT-based results on CT values of a few thousand carry
-# eps * log2(n) * max ~ 1e-3 of plan-dependent rounding (atol 0.05 HU).
+# fovea_golden(NAME TOOL ARGS... [RTOL r] [ATOL a]), each tolerance derived from how the samples are made
+# (per sample |a - b| <= ATOL + RTOL |b|; eps = 2^-24, the float unit roundoff):
+# - Double arithmetic rounded to float once (phantoms, spatial kernels): another libm or compiler can move a
+#   double across a float rounding boundary, one float ulp = 2 eps |b|: RTOL 1e-6 (8 ulps). Near 0 the
+#   relative bound fails; the intermediate terms are at most about max|b|, so ATOL 1e-6 max|b| (the default
+#   1e-5 for the phantoms, whose max|b| is at most 82).
+# - Float FFTs, whose rounding depends on the plan FFTW picks for the CPU: per sample about eps L max|b|, L the
+#   sum of log2 lengths of the transforms (and of the interpolation taps) on the way; ATOL 4 eps L max|b|, RTOL 0.
+#   The factor 4 covers plans other CPUs pick: on this machine FFTW_MEASURE's plans and thread counts moved
+#   samples by 1/4 to 1/20 of eps L max|b| (session notes of issue 21).
+# - Integer outputs: a float result within its rounding of a .5 boundary rounds either way: ATOL 1, RTOL 0.
 function(fovea_golden name tool)
   cmake_parse_arguments(G "" "RTOL;ATOL" "" ${ARGN})
-  if(NOT G_RTOL)
+  if(NOT DEFINED G_RTOL)
     set(G_RTOL 1e-6)
   endif()
-  if(NOT G_ATOL)
+  if(NOT DEFINED G_ATOL)
     set(G_ATOL 1e-5)
   endif()
   set(golden ${CMAKE_CURRENT_SOURCE_DIR}/golden/${name}.nrrd)
@@ -39,26 +46,33 @@ fovea_golden(projection_head_oblique_20 fovea-phantom head --project --size 64 -
 # also exercises anti-aliased minification), to 2.5 mm slices.
 set(CHEST ${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd)
 set(PD ${FOVEA_TEST_DATA}/mr_brain_pd_oblique_series.nrrd)
-foreach(method freq cubic)
-  fovea_golden(resample_chest_${method} resample-iso ${CHEST} --spacing 24.375,24.375,2.5 --method ${method}
-               --plan estimate --compress RTOL 1e-5 ATOL 0.05)
-  fovea_golden(resample_pd_oblique_${method} resample-iso ${PD} --spacing 13.75,13.75,2.5 --method ${method}
-               --plan estimate --compress RTOL 1e-5 ATOL 0.05)
-endforeach()
+# freq: one r2c and one c2r per axis: chest L = 13 + 13 + 14 = 40, max|b| 3125: 4 eps L max|b| = 0.030;
+# PD L = 14 + 14 + 12 = 40, max|b| 812: 0.0077. cubic: double arithmetic, ATOL 1e-6 max|b|.
+fovea_golden(resample_chest_freq resample-iso ${CHEST} --spacing 24.375,24.375,2.5 --method freq
+             --plan estimate --compress RTOL 0 ATOL 0.030)
+fovea_golden(resample_pd_oblique_freq resample-iso ${PD} --spacing 13.75,13.75,2.5 --method freq
+             --plan estimate --compress RTOL 0 ATOL 0.0077)
+fovea_golden(resample_chest_cubic resample-iso ${CHEST} --spacing 24.375,24.375,2.5 --method cubic
+             --plan estimate --compress RTOL 1e-6 ATOL 3e-3)
+fovea_golden(resample_pd_oblique_cubic resample-iso ${PD} --spacing 13.75,13.75,2.5 --method cubic
+             --plan estimate --compress RTOL 1e-6 ATOL 1e-3)
 
 # fvr-project on the head phantom (made by the fixture below) and on the real head CT.
 add_test(NAME "cli fixture: head phantom 32"
   COMMAND ${BIN}/fovea-phantom head --size 32 --spacing 2 -o ${WORK}/head32.nrrd)
 set_tests_properties("cli fixture: head phantom 32" PROPERTIES FIXTURES_SETUP head32 LABELS cli)
+# 3-D FFT of 48^3 (L 16.8), the slice's 64^2 inverse (12), up to 64 interpolation taps (6): L 35, max|b| 2237:
+# 4 eps L max|b| = 0.019.
 foreach(interp linear cubic)
   fovea_golden(fvr_head32_oblique_${interp} fvr-project ${WORK}/head32.nrrd --direction 1,2,3 --interp ${interp} --plan estimate
-               RTOL 1e-4 ATOL 1e-2)
+               RTOL 0 ATOL 0.019)
   set_tests_properties("golden: fvr_head32_oblique_${interp}" PROPERTIES FIXTURES_REQUIRED head32)
 endforeach()
 fovea_golden(fvr_head32_raysum_turntable4 fvr-project ${WORK}/head32.nrrd --method raysum --views 4 --detector 40,30)
 set_tests_properties("golden: fvr_head32_raysum_turntable4" PROPERTIES FIXTURES_REQUIRED head32)
+# 3-D FFT of 384 x 384 x 162 (L 24.5), the 96^2 slice (13.2), 64 taps (6): L 43.7, max|b| 221059: 2.3.
 fovea_golden(fvr_ct_head_lateral_64 fvr-project ${FOVEA_TEST_DATA}/ct_head_promed0051.nrrd --view 90,0 --offset 1024
-             --detector 64 --pixel 6 --plan estimate --compress RTOL 1e-4 ATOL 1.0)
+             --detector 64 --pixel 6 --plan estimate --compress RTOL 0 ATOL 2.3)
 
 add_test(NAME "wavelet-preview: progressive levels, stream prefixes and the fvr-project image"
   COMMAND ${CMAKE_COMMAND} -DWP=${BIN}/wavelet-preview -DFVR=${BIN}/fvr-project -DCOMPARE=${BIN}/fovea-volume-compare
@@ -70,8 +84,9 @@ add_test(NAME "wavelet-preview: level 0 is fvr-project's image on the same optio
           -DWORK=${WORK} -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_wavelet_equals_fvr.cmake)
 set_tests_properties("wavelet-preview: level 0 is fvr-project's image on the same options (defaults, odd detectors, more levels)"
   PROPERTIES FIXTURES_REQUIRED head32 LABELS cli)
+# Decoding: 2-D FFTs of the band and slice grids (L at most 26), max|b| 2147: 4 eps L max|b| = 0.013.
 fovea_golden(wavelet_head32_bspline2_L2 wavelet-preview --decode ${CMAKE_CURRENT_SOURCE_DIR}/golden/wavelet_head32.fws --level 2
-             RTOL 1e-4 ATOL 1e-2)
+             RTOL 0 ATOL 0.013)
 
 # --- Bad input: exit 1 (or 2 for usage), one line on stderr, nothing lost ---
 set(NRRD_HEAD "NRRD0004\ntype: float\ndimension: 3\nencoding: raw\nendian: little\n")
