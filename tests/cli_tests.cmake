@@ -253,9 +253,25 @@ add_test(NAME "pipe: phantom to volume-info"
 set_tests_properties("pipe: phantom to volume-info" PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "\"size\": \\[[ \n]*9,[ \n]*8,[ \n]*7[ \n]*\\]")
 
-add_test(NAME "resample: --nan zero replaces NaN/Inf"
-  COMMAND sh -c "\"${BIN}/resample-iso\" \"${BAD}/nan.nrrd\" -o - --nan zero --method linear --spacing 1,1,0.5 | \"${BIN}/fovea-volume-info\" -")
-set_tests_properties("resample: --nan zero replaces NaN/Inf" PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "size: +2 2 6\n")
+# --nan zero must give exactly what the same volume with 0 written in place of NaN/Inf gives; --nan
+# propagate must not (its NaN spread into the output: fovea-volume-compare exits 3, different).
+file(WRITE ${BAD}/nan-as-zero.nrrd "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 2 3\nencoding: ascii\n\n1 2 3 4 5 0 7 8 9 10 0 12\n")
+foreach(case "resample-iso|--method|linear|--spacing|1,1,0.5" "fvr-project|--detector|8|--plan|estimate"
+             "rotate-scaled|--rotate|0,0,30|--method|cubic")
+  string(REPLACE "|" ";" args "${case}")
+  list(GET args 0 tool)
+  list(REMOVE_AT args 0)
+  string(REPLACE ";" " " args "${args}")
+  set(n ${WORK}/nan-${tool})
+  add_test(NAME "${tool}: --nan zero equals the input with 0 in place of NaN/Inf, --nan propagate does not"
+    COMMAND sh -c "\"${BIN}/${tool}\" \"${BAD}/nan.nrrd\" -o ${n}-zero.nrrd --nan zero ${args} --quiet && \
+\"${BIN}/${tool}\" \"${BAD}/nan-as-zero.nrrd\" -o ${n}-ref.nrrd ${args} --quiet && \
+\"${BIN}/fovea-volume-compare\" ${n}-zero.nrrd ${n}-ref.nrrd --rtol 0 --atol 0 --ignore-metadata && \
+\"${BIN}/${tool}\" \"${BAD}/nan.nrrd\" -o ${n}-propagate.nrrd --nan propagate ${args} --quiet; \
+\"${BIN}/fovea-volume-compare\" ${n}-propagate.nrrd ${n}-ref.nrrd --ignore-metadata; test $? -eq 3")
+  set_tests_properties("${tool}: --nan zero equals the input with 0 in place of NaN/Inf, --nan propagate does not"
+    PROPERTIES LABELS cli)
+endforeach()
 add_test(NAME "resample: int16 output of a CT, clamped to the input range"
   COMMAND sh -c "\"${BIN}/resample-iso\" \"${CHEST}\" -o - --spacing 6,6,2 --type int16 --clamp | \"${BIN}/fovea-volume-info\" -")
 set_tests_properties("resample: int16 output of a CT, clamped to the input range" PROPERTIES LABELS "cli;realdata"
