@@ -22,13 +22,23 @@ add_test(NAME "rotate: +90 then -90 degrees about an oblique volume's slice norm
   COMMAND sh -c "\"${ROT}\" \"${PD}\" -o \"${RWORK}/pd90.nrrd\" --axis 0,-0.134157994,0.990959955 --angle 90 && \"${ROT}\" \"${RWORK}/pd90.nrrd\" -o \"${RWORK}/pd90back.nrrd\" --axis 0,-0.134157994,0.990959955 --angle -90 --reference \"${PD}\" && \"${BIN}/fovea-volume-compare\" \"${RWORK}/pd90back.nrrd\" \"${PD}\" --rms-rtol 1e-5 --ignore-metadata")
 add_test(NAME "rotate: 90-degree turns of an axis-aligned volume are exact index copies"
   COMMAND sh -c "\"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/q90.nrrd\" --rotate 90,0,-90 && \"${ROT}\" \"${RWORK}/q90.nrrd\" -o \"${RWORK}/q90back.nrrd\" --rotate 90,0,-90 --invert && \"${BIN}/fovea-volume-compare\" \"${RWORK}/q90back.nrrd\" \"${WORK}/input.nrrd\" --rtol 0 --atol 0 --ignore-metadata")
-add_test(NAME "rotate: --transform with --invert undoes the transform (linear, interior)"
-  COMMAND sh -c "\"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler.nrrd\" --transform \"${RWORK}/euler.tfm\" --method nearest && \"${ROT}\" \"${RWORK}/euler.nrrd\" -o \"${RWORK}/euler-back.nrrd\" --transform \"${RWORK}/euler.tfm\" --invert --reference \"${WORK}/input.nrrd\" --method nearest --report -")
-set_tests_properties("rotate: identity reproduces the input exactly" "rotate: 90-degree turns of an axis-aligned volume are exact index copies" "rotate: --transform with --invert undoes the transform (linear, interior)"
+# --invert must apply the inverse: the same samples as the inverse written out as an AffineTransform (R^T and
+# -R^T t of ITK's Euler3D R = Rz Rx Ry, computed with numpy to 17 digits). The two matrices agree to a double
+# ulp, so the cubic samples agree to float rounding (RTOL 1e-6, ATOL 1e-6 max|b| with max|b| <= 1); with
+# --invert ignored they differ by the whole rotation.
+file(WRITE ${RWORK}/euler-inverse.tfm "${TFM_HEAD}Transform: AffineTransform_double_3_3\nParameters: 0.94215466351136834 0.27068148839190342 0.19767681165408388 -0.29404383655185584 0.95056378592206336 0.099833416646828155 -0.16088136066569614 -0.15218416716418803 0.97517032720181596 -0.49963009255460344 2.1452547000725684 -0.63107213726358791\nFixedParameters: 0 0 0\n")
+add_test(NAME "rotate: --transform with --invert equals the inverse transform written out"
+  COMMAND sh -c "set -e; \"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler-inverted.nrrd\" --transform \"${RWORK}/euler.tfm\" --invert --method cubic --reference \"${WORK}/input.nrrd\"; \
+\"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler-inverse.nrrd\" --transform \"${RWORK}/euler-inverse.tfm\" --method cubic --reference \"${WORK}/input.nrrd\"; \
+\"${BIN}/fovea-volume-compare\" \"${RWORK}/euler-inverted.nrrd\" \"${RWORK}/euler-inverse.nrrd\" --rtol 1e-6 --atol 1e-6 --ignore-metadata")
+# The report names the file's transform type (and the run succeeds: the exit status is not hidden by a regex).
+add_test(NAME "rotate: the report names the transform file's type"
+  COMMAND sh -c "set -e; report=$(\"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler.nrrd\" --transform \"${RWORK}/euler.tfm\" --report -); \
+echo \"$report\" | grep -q '\"type\": \"Euler3DTransform\"'")
+set_tests_properties("rotate: identity reproduces the input exactly" "rotate: 90-degree turns of an axis-aligned volume are exact index copies"
+  "rotate: --transform with --invert equals the inverse transform written out" "rotate: the report names the transform file's type"
   PROPERTIES LABELS cli FIXTURES_REQUIRED cli_input)
 set_tests_properties("rotate: +90 then -90 degrees about an oblique volume's slice normal is lossless" PROPERTIES LABELS "cli;realdata")
-set_tests_properties("rotate: --transform with --invert undoes the transform (linear, interior)" PROPERTIES
-  PASS_REGULAR_EXPRESSION "\"type\": \"Euler3DTransform\"")
 add_test(NAME "rotate: the report names the factorization, its 90-degree split and peak memory"
   COMMAND ${ROT} ${WORK}/input.nrrd -o ${RWORK}/report.nrrd --rotate 10,20,120 --scale 1.2 --report -)
 set_tests_properties("rotate: the report names the factorization, its 90-degree split and peak memory" PROPERTIES
