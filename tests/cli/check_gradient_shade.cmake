@@ -42,6 +42,13 @@ expect_info(${WORK}/gs-mag-s2.nrrd "size: +10 10 10\n")
 expect_info(${WORK}/gs-mag-s2.nrrd "spacing: +2 2 2\n")
 run(--magnitude-out ${WORK}/gs-mag-like.nrrd --like ${WORK}/gs-mag-s2.nrrd --estimator bspline3-deriv)
 expect_info(${WORK}/gs-mag-like.nrrd "size: +10 10 10\n")
+# --like a grid and --spacing making that grid sample the same positions: the same magnitudes, bit for bit.
+run(--magnitude-out ${WORK}/gs-mag-s2-bspline.nrrd --spacing 2 --estimator bspline3-deriv)
+execute_process(COMMAND ${COMPARE} ${WORK}/gs-mag-like.nrrd ${WORK}/gs-mag-s2-bspline.nrrd --rtol 0 --atol 0 --ignore-metadata
+                RESULT_VARIABLE rc OUTPUT_VARIABLE said)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "--like and --spacing on the same grid differ: ${said}")
+endif()
 
 # The gradient file is a 3-component vector volume: ITK's reader (behind volume-info) sees it so.
 run(--gradient-out ${WORK}/gs-grad.nrrd)
@@ -62,6 +69,26 @@ list(GET lines 1 first)
 if(NOT first MATCHES "^0.000000,0.000000,0.000000,")
   message(FATAL_ERROR "gs-response.csv: the first row must be omega = 0 with zero responses: '${first}'")
 endif()
+# Responses with closed forms, at omega = pi/2 (row 64 of 256 steps over [0, 2 pi]): the ideal derivative's is
+# omega, central differences' on the grid sin(omega) = 1, the half-voxel difference's halfway between samples
+# 2 sin(omega / 2) = sqrt(2); printed to 6 decimals, none near a rounding boundary.
+string(REPLACE "," ";" names "${header}")
+list(GET lines 65 row)
+string(REPLACE "," ";" values "${row}")
+foreach(check "omega=1.570796" "ideal=1.570796" "central t=0=1.000000" "intermediate t=0.5=1.414214")
+  string(FIND "${check}" "=" cut REVERSE)
+  string(SUBSTRING "${check}" 0 ${cut} column)
+  math(EXPR from "${cut} + 1")
+  string(SUBSTRING "${check}" ${from} -1 expected)
+  list(FIND names "${column}" at)
+  if(at LESS 0)
+    message(FATAL_ERROR "gs-response.csv: no column '${column}'")
+  endif()
+  list(GET values ${at} got)
+  if(NOT got STREQUAL expected)
+    message(FATAL_ERROR "gs-response.csv at omega = pi/2: ${column} is ${got}, expected ${expected}")
+  endif()
+endforeach()
 
 # Renderings use fvr-project's detector for the same --view: identical image geometry.
 run(-o ${WORK}/gs-view.nrrd --iso 0.5 --view 30,25 --detector 24,20)
