@@ -3,7 +3,9 @@
 // File handling shared by the tools: atomic outputs (docs/methods.md 2), refusing
 // an output that is an input, and spooling stdin/stdout ('-') through
 // temporary files because ITK opens files by name, more than once.
+#include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,6 +14,14 @@ namespace fovea::files {
 namespace fs = std::filesystem;
 
 inline bool is_stdio(const std::string& path) { return path == "-"; }
+
+// A C stream closed when it goes out of scope (its close errors unseen: writers that care call fclose first).
+struct FileCloser {
+    void operator()(std::FILE* f) const {
+        if (f) std::fclose(f);
+    }
+};
+using UniqueFile = std::unique_ptr<std::FILE, FileCloser>;
 
 // Throws InputError unless `path` names an existing regular file.
 void check_input_file(const std::string& path);

@@ -14,16 +14,11 @@
 #include <unistd.h>
 
 #include "libresample/parallel_for.hpp"
+#include "tools/common/files.hpp"
 #include "tools/volume_io/deflate_codec.hpp"
 
 namespace fovea::io {
 namespace {
-
-struct FileCloser {
-    void operator()(std::FILE* f) const {
-        if (f) std::fclose(f);
-    }
-};
 
 void swap_bytes(unsigned char* data, std::size_t count, std::size_t width) {
     for (std::size_t i = 0; i < count; ++i) std::reverse(data + i * width, data + (i + 1) * width);
@@ -138,7 +133,7 @@ bool read_chunked(std::FILE* file, const PayloadSource& source, std::size_t coun
 }  // namespace
 
 void read_payload(const PayloadSource& source, std::size_t count, float* dest, int threads) {
-    std::unique_ptr<std::FILE, FileCloser> file(std::fopen(source.file.c_str(), "rb"));
+    files::UniqueFile file(std::fopen(source.file.c_str(), "rb"));
     if (!file) throw std::runtime_error("cannot open the sample data: " + std::string(std::strerror(errno)));
     if (source.offset > 0 && std::fseek(file.get(), long(source.offset), SEEK_SET) != 0)
         throw std::runtime_error("cannot seek to the sample data");

@@ -172,12 +172,6 @@ struct Payload {
 
 // ---- files ----
 
-struct FileCloser {
-    void operator()(std::FILE* f) const {
-        if (f) std::fclose(f);
-    }
-};
-
 class OutputFile {
 public:
     OutputFile(const fs::path& path, const std::string& shown_name) : shown_(shown_name) {
@@ -216,7 +210,7 @@ private:
         throw InputError(shown_, "write failed: " + std::string(errno ? std::strerror(errno) : "I/O error"));
     }
     std::string shown_;
-    std::unique_ptr<std::FILE, FileCloser> file_;
+    files::UniqueFile file_;
 };
 
 // The payload (after `prefix`, NIfTI's header inside its gzip stream), raw or deflated, onto `out`.
