@@ -267,8 +267,8 @@ foreach(case "resample-iso|--method|linear|--spacing|1,1,0.5" "fvr-project|--det
     COMMAND sh -c "\"${BIN}/${tool}\" \"${BAD}/nan.nrrd\" -o ${n}-zero.nrrd --nan zero ${args} --quiet && \
 \"${BIN}/${tool}\" \"${BAD}/nan-as-zero.nrrd\" -o ${n}-ref.nrrd ${args} --quiet && \
 \"${BIN}/fovea-volume-compare\" ${n}-zero.nrrd ${n}-ref.nrrd --rtol 0 --atol 0 --ignore-metadata && \
-\"${BIN}/${tool}\" \"${BAD}/nan.nrrd\" -o ${n}-propagate.nrrd --nan propagate ${args} --quiet; \
-\"${BIN}/fovea-volume-compare\" ${n}-propagate.nrrd ${n}-ref.nrrd --ignore-metadata; test $? -eq 3")
+\"${BIN}/${tool}\" \"${BAD}/nan.nrrd\" -o ${n}-propagate.nrrd --nan propagate ${args} --quiet && \
+{ \"${BIN}/fovea-volume-compare\" ${n}-propagate.nrrd ${n}-ref.nrrd --ignore-metadata; test $? -eq 3; }")
   set_tests_properties("${tool}: --nan zero equals the input with 0 in place of NaN/Inf, --nan propagate does not"
     PROPERTIES LABELS cli)
 endforeach()
