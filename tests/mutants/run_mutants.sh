@@ -17,9 +17,9 @@ mkdir -p "$work"
 # The scratch tree: the repository as it is now (without build trees), refreshed on every run.
 rm -rf "$src.new"
 mkdir -p "$src.new"
-(cd "$root" && tar --exclude=./build --exclude=./xray-preview-out -cf - .) | tar -xf - -C "$src.new"
+(cd "$root" && tar --exclude=./.git --exclude=./build --exclude=./xray-preview-out -cf - .) | tar -xf - -C "$src.new"
 rm -rf "$src" && mv "$src.new" "$src"
-(cd "$src" && git init -q && git add -A && git -c user.name=mutate -c user.email=mutate@localhost commit -qm scratch)
+(cd "$src" && git init -q && git add -A && git -c user.name=mutate -c user.email=mutate@localhost commit -q --allow-empty -m scratch)
 cmake -S "$src" -B "$bld" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 echo "mutate: building the unmutated tree once" >&2
 cmake --build "$bld" >/dev/null
