@@ -25,32 +25,32 @@ add_executable(fovea_unit_tests
 )
 target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
 target_compile_definitions(fovea_unit_tests PRIVATE FOVEA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " PROPERTIES LABELS unit)
+catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS unit)
 
 # Gradient estimators (issue 6): library only, fast to link.
 add_executable(fovea_gradient_tests test_gradient_estimators.cpp)
 target_link_libraries(fovea_gradient_tests PRIVATE fovea_fvr Catch2::Catch2WithMain)
-catch_discover_tests(fovea_gradient_tests TEST_PREFIX "gradient: " PROPERTIES LABELS unit)
+catch_discover_tests(fovea_gradient_tests TEST_PREFIX "gradient: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS unit)
 
 add_executable(fovea_gradient_tool_tests test_gradient_shade.cpp)
 target_link_libraries(fovea_gradient_tool_tests PRIVATE fovea_gradient_steps Catch2::Catch2WithMain)
-catch_discover_tests(fovea_gradient_tool_tests TEST_PREFIX "gradient-shade: " PROPERTIES LABELS io)
+catch_discover_tests(fovea_gradient_tool_tests TEST_PREFIX "gradient-shade: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS io)
 
 # Tool-layer formats that need no ITK or OpenImageIO.
 add_executable(fovea_format_tests test_wavelet_stream.cpp test_spectrum_cache.cpp test_projection_defaults.cpp)
 target_link_libraries(fovea_format_tests PRIVATE fovea_projection_tools Catch2::Catch2WithMain)
-catch_discover_tests(fovea_format_tests TEST_PREFIX "format: " PROPERTIES LABELS format)
+catch_discover_tests(fovea_format_tests TEST_PREFIX "format: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS format)
 
 add_executable(fovea_io_tests test_volume_io.cpp test_deflate_codec.cpp)
 target_compile_definitions(fovea_io_tests PRIVATE FOVEA_TEST_DATA="${FOVEA_TEST_DATA}")
 find_package(ZLIB REQUIRED)
 target_link_libraries(fovea_io_tests PRIVATE fovea_volume_io ZLIB::ZLIB Catch2::Catch2WithMain)
-catch_discover_tests(fovea_io_tests TEST_PREFIX "io: " PROPERTIES LABELS io)
+catch_discover_tests(fovea_io_tests TEST_PREFIX "io: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS io)
 
 pkg_check_modules(OIIO_TESTS REQUIRED IMPORTED_TARGET OpenImageIO)
 add_executable(fovea_image_tests test_image_io.cpp)
 target_link_libraries(fovea_image_tests PRIVATE fovea_image_io PkgConfig::OIIO_TESTS Catch2::Catch2WithMain)
-catch_discover_tests(fovea_image_tests TEST_PREFIX "image: " PROPERTIES LABELS image)
+catch_discover_tests(fovea_image_tests TEST_PREFIX "image: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS image)
 
 include(cli_tests.cmake)
 include(cli_pipeline.cmake)
@@ -62,7 +62,7 @@ include(cli_gradient.cmake)
 # rotate-scaled's library (issue 7): factorization, frequency-domain shears, spatial affine resampling.
 add_executable(fovea_rotate_tests test_beam_shear.cpp)
 target_link_libraries(fovea_rotate_tests PRIVATE fovea_resample Catch2::Catch2WithMain)
-catch_discover_tests(fovea_rotate_tests TEST_PREFIX "rotate: " PROPERTIES LABELS unit)
+catch_discover_tests(fovea_rotate_tests TEST_PREFIX "rotate: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS unit)
 add_subdirectory(itk)
 include(cli_rotate.cmake)
 include(cli_stability.cmake)

@@ -235,7 +235,7 @@ bool same_bytes(const std::vector<float>& read, const std::vector<unsigned char>
 
 }  // namespace
 
-TEST_CASE("a zlib stream fovea wrote is found to be in chunks and read a chunk per thread; others read whole", "[deflate]") {
+TEST_CASE("a zlib stream fovea wrote is found to be in chunks and read a chunk per thread, others read whole", "[deflate]") {
     const std::vector<unsigned char> data = payload((std::size_t(3) << 20) + 4000);  // 4 chunks of 1 MiB
     const std::size_t count = data.size() / 4;
     const std::vector<unsigned char> ours = compressed(data, deflate::Wrapper::zlib, 1, 2);

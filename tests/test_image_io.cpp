@@ -67,7 +67,7 @@ TEST_CASE("an explicit window maps LEVEL-WIDTH/2 to black and LEVEL+WIDTH/2 to w
     CHECK(px[200 + 100] == 128);
 }
 
-TEST_CASE("16-bit PNG and TIFF keep the finer steps; --invert flips", "[image]") {
+TEST_CASE("16-bit PNG and TIFF keep the finer steps, --invert flips", "[image]") {
     io::ImageOutputOptions options;
     options.window = {100.0, 200.0};  // 0 -> 0, 200 -> 65535
     options.bits = 16;

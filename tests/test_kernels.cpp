@@ -78,7 +78,7 @@ double bspline_at_knot(const std::vector<double>& c, std::size_t j) {
 
 }  // namespace
 
-TEST_CASE("interpolating kernels are 1 at 0 and 0 at the other integers; beta3 is 2/3, 1/6", "[kernel]") {
+TEST_CASE("interpolating kernels are 1 at 0 and 0 at the other integers, beta3 is 2/3 and 1/6", "[kernel]") {
     // Exact arithmetic gives these values; the cubic pieces are exact in double at integers, and
     // sin(pi i) for Lanczos is off by about i * pi * eps, so 1e-15 absolute covers every case.
     std::vector<Kernel> interpolating{of_kind(KernelKind::linear)};
@@ -147,7 +147,7 @@ TEST_CASE("partition of unity", "[kernel]") {
     CHECK(worst > 1e-3);
 }
 
-TEST_CASE("linear reproduces lines; Catmull-Rom reproduces quadratics, other a do not", "[kernel]") {
+TEST_CASE("linear reproduces lines, Catmull-Rom reproduces quadratics, other a do not", "[kernel]") {
     // Values up to about 20 summed over 4 terms: rounding stays below 1e-13, so 1e-12.
     const auto line = [](double x) { return 3.0 * x - 2.0; };
     const auto quadratic = [](double x) { return 2.0 * x * x - 3.0 * x + 0.5; };

@@ -61,7 +61,7 @@ TEST_CASE("volume samples are aligned for SIMD FFT execution") {
     CHECK(reinterpret_cast<std::uintptr_t>(v.samples.data()) % simd_alignment == 0);
 }
 
-TEST_CASE("Volume(g) is zero-filled; Volume(g, Uninitialised) has the size and alignment, samples unset") {
+TEST_CASE("Volume(g) is zero-filled, Volume(g, Uninitialised) has the size and alignment, samples unset") {
     // AlignedAllocator default-initialises on value-initialisation; the fill constructor must still zero.
     Geometry g;
     g.size = {64, 64, 16};

@@ -9,4 +9,4 @@ add_executable(fovea_rotate_itk_tests ${CMAKE_CURRENT_SOURCE_DIR}/../test_rotate
 target_include_directories(fovea_rotate_itk_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_compile_definitions(fovea_rotate_itk_tests PRIVATE FOVEA_TEST_DATA="${FOVEA_TEST_DATA}")
 target_link_libraries(fovea_rotate_itk_tests PRIVATE fovea_rotate_step ${ITK_LIBRARIES} Catch2::Catch2WithMain)
-catch_discover_tests(fovea_rotate_itk_tests TEST_PREFIX "io: rotate-itk: " PROPERTIES LABELS io)
+catch_discover_tests(fovea_rotate_itk_tests TEST_PREFIX "io: rotate-itk: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS io)
