@@ -8,7 +8,6 @@
 #include <stdexcept>
 
 #include "libresample/fft_plan_cache.hpp"
-#include "libresample/gauss_legendre.hpp"
 #include "libresample/kernels.hpp"
 #include "libresample/parallel_for.hpp"
 
@@ -18,16 +17,6 @@ namespace {
 constexpr double pi = std::numbers::pi;
 
 double sinc(double w) { return w == 0.0 ? 1.0 : std::sin(w) / w; }  // unnormalised, docs/methods.md 4.6
-double sinc_pi(double x) { return sinc(pi * x); }
-// d/dx sinc_pi(x) = (cos(pi x) - sinc_pi(x)) / x; the series -pi^2 x/3 + pi^4 x^3/30 - ... near 0,
-// where the difference cancels.
-double sinc_pi_derivative(double x) {
-    if (std::abs(x) < 1e-3) {
-        const double p2 = pi * pi * x * x;
-        return pi * pi * x * (-1.0 / 3.0 + p2 / 30.0 - p2 * p2 / 840.0);
-    }
-    return (std::cos(pi * x) - sinc_pi(x)) / x;
-}
 double tent(double u) { return std::max(0.0, 1.0 - std::abs(u)); }
 
 // Whole-sample mirror (x[-i] = x[i], x[n-1+i] = x[n-1-i]), periodic with period 2(n-1).
@@ -89,47 +78,6 @@ void bspline_taps(double x, std::ptrdiff_t n, std::ptrdiff_t stride, AxisTaps<4>
     taps.d = {-s * s / 2.0, 1.5 * t2 - 2.0 * t, -1.5 * t2 + t + 0.5, t2 / 2.0};
 }
 
-// Truncated sinc and derivative of sinc, half-width L (M = 2L + 1 taps floor(x)-L .. floor(x)+L),
-// u_k = t + L - k; rect(u) = 1 inside, 1/2 at |u| = L (reached only at t = 0, where the
-// two end taps then carry half weight each: that makes the on-grid ramp moment exactly 1).
-// Then the smallest corrections that reproduce constants and ramps: values sum to 1, derivative
-// weights sum to 0 and have first moment -sum u_k d_k = 1 (D x = 1).
-template <int M>
-void ideal_taps(double x, std::ptrdiff_t n, std::ptrdiff_t stride, AxisTaps<M>& taps) {
-    constexpr int L = (M - 1) / 2;
-    const double f = std::floor(x), t = x - f;
-    set_offsets(taps, std::ptrdiff_t(f) - L, n, stride);
-    std::array<double, M> u;
-    double wsum = 0.0;
-    // sin(pi u_k) = (-1)^(L-k) sin(pi t) and likewise cos: one sin and one cos per axis.
-    const double sin_t = std::sin(pi * t), cos_t = std::cos(pi * t);
-    for (int k = 0; k < M; ++k) {
-        u[k] = t + L - k;
-        const double rect = std::abs(u[k]) < L ? 1.0 : (std::abs(u[k]) == L ? 0.5 : 0.0);
-        const double sign = (L - k) % 2 ? -1.0 : 1.0;
-        if (std::abs(u[k]) < 1e-3) {
-            taps.w[k] = rect * sinc_pi(u[k]);
-            taps.d[k] = rect * sinc_pi_derivative(u[k]);
-        } else {
-            const double sinc = sign * sin_t / (pi * u[k]);
-            taps.w[k] = rect * sinc;
-            taps.d[k] = rect * (sign * cos_t - sinc) / u[k];
-        }
-        wsum += taps.w[k];
-    }
-    double dsum = 0.0;
-    for (int k = 0; k < M; ++k) {
-        taps.w[k] /= wsum;
-        dsum += taps.d[k];
-    }
-    double moment = 0.0;
-    for (int k = 0; k < M; ++k) {
-        taps.d[k] -= dsum * taps.w[k];
-        moment -= u[k] * taps.d[k];
-    }
-    for (int k = 0; k < M; ++k) taps.d[k] /= moment;
-}
-
 struct Linear {
     std::ptrdiff_t i0, i1;
     double w0, w1;
@@ -146,39 +94,21 @@ double kaiser(double alpha, double p, double half_length) {
     return std::cyl_bessel_i(0.0, alpha * std::sqrt(std::max(0.0, 1.0 - r * r))) / std::cyl_bessel_i(0.0, alpha);
 }
 
-
-// integral_a^b f(x) dx on panels of width <= 1/8 (the integrands here are smooth between integers).
-template <class F>
-double integrate(F&& f, double a, double b) {
-    static const GaussLegendre gl;
-    const int panels = std::max(1, int(std::ceil((b - a) * 8.0)));
-    const double h = (b - a) / panels;
-    double sum = 0.0;
-    for (int p = 0; p < panels; ++p) {
-        const double mid = a + (p + 0.5) * h;
-        for (int i = 0; i < GaussLegendre::n; ++i) sum += gl.weight[i] * f(mid + 0.5 * h * gl.node[i]);
-    }
-    return 0.5 * h * sum;
-}
-
 // The grid filter of the grid-based estimators as h(m) at offsets m (D f(i) = sum_n f(n) h(i - n)).
 struct GridFilter {
     std::vector<double> position, weight;
 };
 GridFilter grid_filter(const EstimatorSpec& spec) {
     GridFilter g;
-    if (spec.kind == EstimatorKind::central) {
-        g.position = {-1.0, 1.0};
-        g.weight = {0.5, -0.5};
-    } else if (spec.kind == EstimatorKind::intermediate) {
+    if (spec.kind == EstimatorKind::intermediate) {
         g.position = {-0.5, 0.5};
         g.weight = {1.0, -1.0};
-    } else if (spec.kind == EstimatorKind::goss) {
-        const auto taps = goss_taps(spec.alpha);
-        for (int p = 1; p <= 3; ++p) {
-            g.position.push_back(-p), g.weight.push_back(taps[p - 1]);
-            g.position.push_back(p), g.weight.push_back(-taps[p - 1]);
-        }
+        return g;
+    }
+    const std::vector<double> taps = odd_filter_taps(spec);
+    for (int p = 1; p <= int(taps.size()); ++p) {
+        g.position.push_back(-p), g.weight.push_back(taps[p - 1]);
+        g.position.push_back(p), g.weight.push_back(-taps[p - 1]);
     }
     return g;
 }
@@ -232,6 +162,25 @@ void check_spec(const EstimatorSpec& spec) {
         throw std::invalid_argument("goss: alpha must be finite and >= 0");
 }
 
+std::vector<double> ideal_trunc_taps(int width) {
+    const int half = width / 2;
+    std::vector<double> h(std::size_t(std::max(0, half)));
+    for (int p = 1; p <= half; ++p) h[std::size_t(p - 1)] = (p % 2 ? 1.0 : -1.0) / p * (p == half ? 0.5 : 1.0);
+    return h;
+}
+
+std::vector<double> odd_filter_taps(const EstimatorSpec& spec) {
+    switch (spec.kind) {
+    case EstimatorKind::central: return {0.5};
+    case EstimatorKind::goss: {
+        const auto g = goss_taps(spec.alpha);
+        return {g.begin(), g.end()};
+    }
+    case EstimatorKind::ideal_trunc: return ideal_trunc_taps(spec.width);
+    default: return {};
+    }
+}
+
 std::array<double, 3> goss_taps(double alpha) {
     std::array<double, 3> g{};
     double moment = 0.0;
@@ -255,13 +204,8 @@ GradientField::GradientField(const Volume& volume, const EstimatorSpec& spec, ff
     for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) index_to_physical_gradient_[r][c] = inverse_transpose[r][c] / g.spacing[c];
 
-    if (spec.kind == EstimatorKind::central) {
-        grid_taps_ = {0.5, 0.0, 0.0};
-        grid_tap_count_ = 1;
-    } else if (spec.kind == EstimatorKind::goss) {
-        grid_taps_ = goss_taps(spec.alpha);
-        grid_tap_count_ = 3;
-    } else if (spec.kind == EstimatorKind::bspline3_deriv) {
+    grid_taps_ = odd_filter_taps(spec);
+    if (spec.kind == EstimatorKind::bspline3_deriv) {
         coefficients_ = volume;
         const std::size_t nx = g.size[0], ny = g.size[1], nz = g.size[2];
         float* c = coefficients_.samples.data();
@@ -300,11 +244,7 @@ double GradientField::trilinear_at_index(const Vec3& x) const {
 double GradientField::value_at_index(const Vec3& x) const {
     switch (spec_.kind) {
     case EstimatorKind::cubic_deriv:
-    case EstimatorKind::bspline3_deriv: return separable_at<4>(x, false).value;
-    case EstimatorKind::ideal_trunc:
-        if (spec_.width == 4) return separable_at<5>(x, false).value;
-        if (spec_.width == 6) return separable_at<7>(x, false).value;
-        return separable_at<11>(x, false).value;
+    case EstimatorKind::bspline3_deriv: return separable_at(x, false).value;
     default: return trilinear_at_index(x);
     }
 }
@@ -312,15 +252,12 @@ double GradientField::value_at_index(const Vec3& x) const {
 ValueGradient GradientField::at_index(const Vec3& x) const {
     switch (spec_.kind) {
     case EstimatorKind::central:
-    case EstimatorKind::goss: return grid_filter_at(x, true);
+    case EstimatorKind::goss:
+    case EstimatorKind::ideal_trunc: return grid_filter_at(x, true);
     case EstimatorKind::intermediate: return intermediate_at(x);
     case EstimatorKind::spectral: return spectral_at(x);
     case EstimatorKind::cubic_deriv:
-    case EstimatorKind::bspline3_deriv: return separable_at<4>(x, true);
-    case EstimatorKind::ideal_trunc:
-        if (spec_.width == 4) return separable_at<5>(x, true);
-        if (spec_.width == 6) return separable_at<7>(x, true);
-        return separable_at<11>(x, true);
+    case EstimatorKind::bspline3_deriv: return separable_at(x, true);
     }
     return {};
 }
@@ -331,25 +268,19 @@ ValueGradient GradientField::at_index(const Vec3& x) const {
 // z stage finishes value, d/dx, d/dy with the z weights and d/dz from the y-stage values. For
 // M = 4: 16 + 4 + 1 = 21 convolutions for the value alone, 16 + 4 + 1 (x) + 4 + 1 (y) + 1 (z) =
 // 27 more for the gradient.
-template <int M>
 ValueGradient GradientField::separable_at(const Vec3& x, bool want_gradient) const {
+    constexpr int M = 4;
     const Index3& n = volume_->geometry.size;
     const std::ptrdiff_t sy = n[0], sz = n[0] * n[1];
     AxisTaps<M> tx, ty, tz;
-    if constexpr (M == 4) {
-        if (spec_.kind == EstimatorKind::cubic_deriv) {
-            keys_taps(spec_.a, x[0], n[0], 1, tx);
-            keys_taps(spec_.a, x[1], n[1], sy, ty);
-            keys_taps(spec_.a, x[2], n[2], sz, tz);
-        } else {
-            bspline_taps(x[0], n[0], 1, tx);
-            bspline_taps(x[1], n[1], sy, ty);
-            bspline_taps(x[2], n[2], sz, tz);
-        }
+    if (spec_.kind == EstimatorKind::cubic_deriv) {
+        keys_taps(spec_.a, x[0], n[0], 1, tx);
+        keys_taps(spec_.a, x[1], n[1], sy, ty);
+        keys_taps(spec_.a, x[2], n[2], sz, tz);
     } else {
-        ideal_taps<M>(x[0], n[0], 1, tx);
-        ideal_taps<M>(x[1], n[1], sy, ty);
-        ideal_taps<M>(x[2], n[2], sz, tz);
+        bspline_taps(x[0], n[0], 1, tx);
+        bspline_taps(x[1], n[1], sy, ty);
+        bspline_taps(x[2], n[2], sz, tz);
     }
     const float* f = spec_.kind == EstimatorKind::bspline3_deriv ? coefficients_.samples.data() : volume_->samples.data();
     ValueGradient out;
@@ -407,7 +338,7 @@ ValueGradient GradientField::grid_filter_at(const Vec3& x, bool want_gradient) c
         t[a] = x[a] - fl;
     }
     ValueGradient out;
-    const int P = grid_tap_count_;
+    const int P = int(grid_taps_.size());
     bool interior = true;
     for (int a = 0; a < 3; ++a) interior = interior && base[a] - P >= 0 && base[a] + 1 + P < N[a];
     if (interior && want_gradient) {
@@ -442,7 +373,7 @@ ValueGradient GradientField::grid_filter_at(const Vec3& x, bool want_gradient) c
         for (int a = 0; a < 3; ++a) {
             const std::ptrdiff_t rest = lin - mirror(idx[a], N[a]) * stride[a];
             double g = 0.0;
-            for (int p = 1; p <= grid_tap_count_; ++p)
+            for (int p = 1; p <= P; ++p)
                 g += grid_taps_[p - 1] * (double(f[rest + mirror(idx[a] + p, N[a]) * stride[a]]) -
                                           double(f[rest + mirror(idx[a] - p, N[a]) * stride[a]]));
             out.gradient[a] += w * g;
@@ -603,7 +534,8 @@ double effective_kernel(const EstimatorSpec& spec, double u) {
     switch (spec.kind) {
     case EstimatorKind::central:
     case EstimatorKind::intermediate:
-    case EstimatorKind::goss: {
+    case EstimatorKind::goss:
+    case EstimatorKind::ideal_trunc: {
         const GridFilter g = grid_filter(spec);
         double k = 0.0;
         for (std::size_t m = 0; m < g.position.size(); ++m) k += g.weight[m] * tent(u - g.position[m]);
@@ -615,20 +547,6 @@ double effective_kernel(const EstimatorSpec& spec, double u) {
         for (int m = -bspline_cardinal_reach; m <= bspline_cardinal_reach; ++m)
             k += bspline_cardinal_coefficient(m) * bspline3_derivative(u - m);
         return k;
-    }
-    case EstimatorKind::ideal_trunc: {
-        // The weight that a sample at distance u gets: the tap of ideal_taps at t = frac(u).
-        const double x = u;  // position x with the sample at 0: u = x - 0
-        const int L = spec.width / 2;
-        if (std::abs(u) > L) return 0.0;
-        auto pick = [&](auto taps) {
-            ideal_taps(x, 1 << 20, 1, taps);  // a long axis: the offsets are not used here
-            const int k = L - int(std::floor(x));  // n_k = floor(x) - L + k = 0
-            return taps.d[k];
-        };
-        if (L == 2) return pick(AxisTaps<5>{});
-        if (L == 3) return pick(AxisTaps<7>{});
-        return pick(AxisTaps<11>{});
     }
     case EstimatorKind::spectral: throw std::logic_error("effective_kernel: the spectral estimator has no finite kernel");
     }
@@ -642,7 +560,7 @@ double effective_support(const EstimatorSpec& spec) {
     case EstimatorKind::goss: return 4.0;
     case EstimatorKind::cubic_deriv: return 2.0;
     case EstimatorKind::bspline3_deriv: return bspline_cardinal_reach + 2.0;
-    case EstimatorKind::ideal_trunc: return spec.width / 2.0;
+    case EstimatorKind::ideal_trunc: return spec.width / 2.0 + 1.0;
     case EstimatorKind::spectral: break;
     }
     throw std::logic_error("effective_support: the spectral estimator has no finite kernel");
@@ -665,15 +583,11 @@ double continuous_response(const EstimatorSpec& spec, double w) {
     switch (spec.kind) {
     case EstimatorKind::central:
     case EstimatorKind::intermediate:
-    case EstimatorKind::goss: return grid_response(spec, w) * s2;
+    case EstimatorKind::goss:
+    case EstimatorKind::ideal_trunc: return grid_response(spec, w) * s2;
     case EstimatorKind::cubic_deriv: return std::abs(w * kernel_spectrum(Kernel{KernelKind::cubic, spec.a, 3}, w));
     case EstimatorKind::bspline3_deriv: return std::abs(w) * s2 * s2 * 3.0 / (2.0 + std::cos(w));
     case EstimatorKind::spectral: return std::abs(saw(w)) * s2;
-    case EstimatorKind::ideal_trunc: {
-        // Bare truncation: H(w) = -2i integral_0^L sinc_pi'(x) sin(w x) dx.
-        const double L = spec.width / 2.0;
-        return std::abs(2.0 * integrate([&](double x) { return sinc_pi_derivative(x) * std::sin(w * x); }, 0.0, L));
-    }
     }
     return 0.0;
 }

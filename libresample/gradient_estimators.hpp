@@ -5,13 +5,13 @@
 //
 // Every estimator is a 1-D derivative filter along one axis times 1-D interpolation along the
 // other two (separable), so D f(x) = sum_n f(n) k(x - n) along the derivative axis:
-// - central, intermediate, goss: a discrete derivative on the grid (central [1/2, 0, -1/2] at the
-//   voxels; intermediate [1, -1] at the half-voxels; Goss's windowed filter at the voxels), then
-//   trilinear interpolation of those grid gradients to the position ([BLM] "classical" scheme).
+// - central, intermediate, goss, ideal-trunc: a discrete derivative on the grid (central
+//   [1/2, 0, -1/2] at the voxels; intermediate [1, -1] at the half-voxels; Goss's windowed filter
+//   and the truncated ideal derivative at the voxels), then trilinear interpolation of those grid
+//   gradients to the position ([BLM] "classical" scheme; for ideal-trunc [BLM]'s own construction
+//   between voxels: the on-grid filter, then the interpolation filter).
 // - cubic-deriv: the derivative of the Keys cubic (docs/methods.md 4.1) along the axis, the cubic across.
 // - bspline3-deriv: the same with the cubic B-spline on prefiltered coefficients (interpolating).
-// - ideal-trunc: the derivative of sinc truncated to |x| <= width/2 (rect = 1/2 at the ends), the
-//   truncated sinc across, both corrected per position to reproduce constants and ramps.
 // - spectral: i*omega by FFT along each axis (the 3-D transform's multiplier depends on one
 //   frequency only, so 1-D r2c/c2r per beam is the same operator), on the periodic beam or on its
 //   whole-sample mirror extension (length 2n-2); exact at the voxels for trigonometric
@@ -38,7 +38,7 @@ enum class SpectralBoundary { mirror, periodic };
 struct EstimatorSpec {
     EstimatorKind kind = EstimatorKind::cubic_deriv;
     double a = -0.5;     // cubic-deriv: Keys parameter
-    int width = 6;       // ideal-trunc: 4, 6 or 10 (support |x| <= width / 2)
+    int width = 6;       // ideal-trunc: 4, 6 or 10 (taps |p| <= width / 2)
     double alpha = 4.0;  // goss: Kaiser window parameter
     SpectralBoundary boundary = SpectralBoundary::mirror;  // spectral
 };
@@ -59,6 +59,13 @@ void check_spec(const EstimatorSpec& spec);
 // window I0(alpha sqrt(1 - (p/3)^2)) / I0(alpha) of the 7-tap FIR (p = -3..3), then scaled so
 // that 2 sum p g_p = 1 (the response has slope 1 at omega = 0: exact on ramps).
 std::array<double, 3> goss_taps(double alpha);
+// The truncated ideal derivative on the grid: h_1..h_L of D f(i) = sum_p h_p (f(i+p) - f(i-p)),
+// L = width / 2, h_p = (-1)^(p+1)/p (the derivative of sinc at the integers) with the end tap at half
+// weight (rect = 1/2 at |x| = L). Its response 2 sum h_p sin(p w) is the sawtooth's Fourier series
+// cut at L terms, the last halved, which makes 2 sum p h_p = 1 exactly (exact on ramps).
+std::vector<double> ideal_trunc_taps(int width);
+// The taps h_1.. of the odd grid filter of central ({1/2}), goss and ideal-trunc; empty otherwise.
+std::vector<double> odd_filter_taps(const EstimatorSpec& spec);
 
 struct ValueGradient {
     double value = 0.0;
@@ -78,7 +85,7 @@ public:
     // At a continuous index position; the gradient is d/d(index) (per voxel).
     ValueGradient at_index(const Vec3& index) const;
     // The value reconstruction this estimator pairs with, alone (the cost baseline of [BLM]):
-    // trilinear for the grid-based estimators, the cubic / B-spline / truncated sinc otherwise.
+    // trilinear for the grid-based estimators, the cubic / B-spline otherwise.
     double value_at_index(const Vec3& index) const;
     // Trilinear interpolation of the samples (the same surface for every estimator).
     double trilinear_at_index(const Vec3& index) const;
@@ -93,15 +100,13 @@ private:
     ValueGradient grid_filter_at(const Vec3& index, bool want_gradient) const;
     ValueGradient intermediate_at(const Vec3& index) const;
     ValueGradient spectral_at(const Vec3& index) const;
-    template <int M>
     ValueGradient separable_at(const Vec3& index, bool want_gradient) const;
 
     EstimatorSpec spec_;
     const Volume* volume_;
     Volume coefficients_;                       // bspline3-deriv
     std::array<Volume, 3> spectral_gradient_;   // spectral, per voxel
-    std::array<double, 3> grid_taps_{};         // central / goss
-    int grid_tap_count_ = 0;
+    std::vector<double> grid_taps_;             // central / goss / ideal-trunc: h_1..h_P
     Mat3 index_to_physical_gradient_{};
 };
 
@@ -132,11 +137,10 @@ GridGradient gradient_on_grid(const GradientField& field, const Geometry& grid, 
 double effective_kernel(const EstimatorSpec& spec, double u);
 // Half-width of effective_kernel's support (bspline3-deriv: where |k| < 1e-12 beyond).
 double effective_support(const EstimatorSpec& spec);
-// |H(omega)| of the continuous effective kernel (closed forms where they exist: central
-// sin(w) sinc^2(w/2), intermediate 2 sin(w/2) sinc^2(w/2), goss G(w) sinc^2(w/2), cubic
+// |H(omega)| of the continuous effective kernel (closed forms: central sin(w) sinc^2(w/2),
+// intermediate 2 sin(w/2) sinc^2(w/2), goss and ideal-trunc G(w) sinc^2(w/2), cubic
 // w R(w), bspline3 w sinc^4(w/2) 3/(2 + cos w), spectral saw(w) sinc^2(w/2) with saw(w) = w on
-// |w| < pi, periodic (its grid filter times the trilinear interpolation it uses off the grid);
-// ideal-trunc by quadrature of the bare truncated derivative of sinc, as [BLM] plot it).
+// |w| < pi, periodic (its grid filter times the trilinear interpolation it uses off the grid)).
 // The ideal is omega on |omega| < pi and 0 beyond.
 double continuous_response(const EstimatorSpec& spec, double omega);
 // |sum_n k(t - n) exp(-i omega n)|: the discrete filter that produces derivatives at positions

@@ -141,7 +141,8 @@ TEST_CASE("responses: closed forms agree with the transform of the effective ker
     // cardinal kernel is a sum of such pieces truncated at 1e-17): error well below 1e-8.
     const std::vector<EstimatorSpec> specs{spec_of(EstimatorKind::central), spec_of(EstimatorKind::intermediate),
                                            spec_of(EstimatorKind::goss), spec_of(EstimatorKind::cubic_deriv, -1.5),
-                                           spec_of(EstimatorKind::bspline3_deriv)};
+                                           spec_of(EstimatorKind::bspline3_deriv), spec_of(EstimatorKind::ideal_trunc, -0.5, 4),
+                                           spec_of(EstimatorKind::ideal_trunc, -0.5, 10)};
     for (const auto& spec : specs)
         for (double w : {0.3, 1.0, 2.0, 3.0, 4.5}) {
             INFO(estimator_label(spec) << " at w = " << w);
@@ -150,37 +151,73 @@ TEST_CASE("responses: closed forms agree with the transform of the effective ker
         }
 }
 
-TEST_CASE("responses: ideal-trunc approaches omega as the width grows", "[gradient][response]") {
-    // Bare truncation at L = width/2 leaves the tail 2 integral_L^inf sinc'(x) sin(w x) dx, with
-    // sinc'(x) = cos(pi x)/x - sin(pi x)/(pi x^2). Integrating by parts, |int_L^inf sin(b x)/x| <=
-    // 2/(|b| L), so the first part is <= 1/((pi+w)L) + 1/((pi-w)L) and the second <= 1/(pi L):
-    // |H(w) - w| <= 2 [1/(pi+w) + 1/(pi-w) + 1/pi] / L.
-    double previous_rms = 1e9;
+// The truncated ideal derivative's taps from its definition, independently of the library: the
+// derivative of sinc at the integers, (-1)^(p+1)/p, for p = 1..L, the tap at p = L at half weight.
+std::vector<double> sawtooth_taps(int width) {
+    const int L = width / 2;
+    std::vector<double> h;
+    for (int p = 1; p <= L; ++p) h.push_back((p % 2 ? 1.0 : -1.0) / p * (p == L ? 0.5 : 1.0));
+    return h;
+}
+// The on-grid response 2 sum_p h_p sin(p w) of an odd filter with taps h_1..h_P.
+double odd_response(const std::vector<double>& h, double w) {
+    double r = 0.0;
+    for (std::size_t p = 1; p <= h.size(); ++p) r += 2.0 * h[p - 1] * std::sin(double(p) * w);
+    return r;
+}
+
+TEST_CASE("responses: ideal-trunc on the grid is the sawtooth's Fourier series cut at width/2 terms", "[gradient][response]") {
+    // w = 2 sum_{p>=1} (-1)^(p+1) sin(p w)/p on (-pi, pi). With the last kept term halved,
+    // w - H_L(w) = 2 sum_{p>L} (-1)^(p+1) sin(p w)/p + (-1)^(L+1) sin(L w)/L. Abel summation with
+    // |sum_{q=L+1}^{P} (-1)^(q+1) sin(q w)| = |Im sum e^{iq(w+pi)}| <= 1/cos(w/2) bounds the first
+    // part by 2/((L+1) cos(w/2)): |w - H_L| <= 2/((L+1) cos(w/2)) + 1/L. Over the whole period,
+    // Parseval gives the mean square exactly: (1/2pi) int |w - H_L|^2 = 2 sum_{p>L} 1/p^2 + 1/(2 L^2).
+    double previous_mean_square = 1e9;
     for (int width : {4, 6, 10}) {
         const EstimatorSpec spec = spec_of(EstimatorKind::ideal_trunc, -0.5, width);
-        const double L = width / 2.0;
-        double sum2 = 0.0;
-        int count = 0;
+        const std::vector<double> h = sawtooth_taps(width);
+        REQUIRE(ideal_trunc_taps(width) == h);
+        const int L = width / 2;
         for (int s = 1; s <= 40; ++s) {
-            const double w = 0.9 * pi * s / 40.0;
-            const double error = std::abs(continuous_response(spec, w) - w);
-            CHECK(error <= 2.0 * (1.0 / (pi + w) + 1.0 / (pi - w) + 1.0 / pi) / L);
-            sum2 += error * error;
-            ++count;
+            const double w = 0.95 * pi * s / 40.0;
+            INFO("width " << width << ", w = " << w);
+            CHECK(sampled_response(spec, w, 0.0) == Approx(std::abs(odd_response(h, w))).margin(1e-13));
+            CHECK(std::abs(odd_response(h, w) - w) <= 2.0 / ((L + 1) * std::cos(w / 2.0)) + 1.0 / L);
         }
-        const double rms = std::sqrt(sum2 / count);
-        INFO("width " << width << ": rms |H - w| on (0, 0.9 pi] = " << rms);
-        CHECK(rms < previous_rms);
-        previous_rms = rms;
+        // Midpoint rule on the periodic error, which jumps by 2 pi at +-pi: O(h) = 2 pi / 20000.
+        double sum2 = 0.0;
+        const int steps = 20000;
+        for (int s = 0; s < steps; ++s) {
+            const double w = -pi + (s + 0.5) * 2.0 * pi / steps;
+            sum2 += std::pow(w - odd_response(h, w), 2);
+        }
+        const double mean_square = sum2 / steps;
+        double tail = pi * pi / 6.0;
+        for (int p = 1; p <= L; ++p) tail -= 1.0 / (double(p) * p);
+        INFO("width " << width);
+        CHECK(mean_square == Approx(2.0 * tail + 0.5 / (double(L) * L)).margin(2e-3));
+        CHECK(mean_square < previous_mean_square);
+        previous_mean_square = mean_square;
+        // Off the grid: the filter at the two neighbouring voxels mixed (1 - t, t), as for central.
+        for (double t : {0.2, 0.5})
+            for (double w : {0.5, 2.0}) {
+                const double mix = std::sqrt((1 - t) * (1 - t) + t * t + 2 * t * (1 - t) * std::cos(w));
+                CHECK(sampled_response(spec, w, t) == Approx(std::abs(odd_response(h, w)) * mix).margin(1e-13));
+            }
     }
-    // On the grid, width 10 is the sawtooth's Fourier series w = 2 sum (-1)^(n+1) sin(n w)/n with
-    // 4 terms and the 5th at half weight (rect = 1/2 at the ends); its ramp moment is exactly 1, so
-    // the per-position correction changes nothing there. Double rounding only.
-    const EstimatorSpec w10 = spec_of(EstimatorKind::ideal_trunc, -0.5, 10);
-    for (double w : {0.2, 0.5, 1.0, 2.0, 3.0}) {
-        double series = std::sin(5.0 * w) / 5.0;
-        for (int n = 1; n <= 4; ++n) series += 2.0 * (n % 2 ? 1.0 : -1.0) * std::sin(n * w) / n;
-        CHECK(sampled_response(w10, w, 0.0) == Approx(std::abs(series)).margin(1e-13));
+    // Where it fails: on smooth signals. H(w) = w - m3 w^3/6 + O(w^5) with m3 = 2 sum p^3 h_p:
+    // central 1, ideal-trunc -2, 3, 5 for widths 4, 6, 10 (1 - 2; 1 - 4 + 9/2; 1 - 4 + 9 - 16 + 25/2).
+    // Its low-frequency error is 2 to 5 times that of central differences and grows with the width.
+    const std::vector<double> m3{-2.0, 3.0, 5.0};
+    int i = 0;
+    for (int width : {4, 6, 10}) {
+        const std::vector<double> h = sawtooth_taps(width);
+        double moment = 0.0;
+        for (std::size_t p = 1; p <= h.size(); ++p) moment += 2.0 * std::pow(double(p), 3) * h[p - 1];
+        CHECK(moment == Approx(m3[std::size_t(i++)]).margin(1e-14));
+        const double w = 0.2;
+        const EstimatorSpec spec = spec_of(EstimatorKind::ideal_trunc, -0.5, width);
+        CHECK(std::abs(sampled_response(spec, w, 0.0) - w) > 1.9 * std::abs(std::sin(w) - w));
     }
 }
 
@@ -258,6 +295,117 @@ TEST_CASE("cubic-deriv a=-0.5 is exact on quadratics, bspline3-deriv on cubics",
             CHECK(vg.gradient[1] == Approx(0.5).margin(1e-4));
             CHECK(vg.gradient[2] == Approx(0.0).margin(1e-4));
         }
+    }
+}
+
+// The estimators that filter on the grid with an odd filter, then interpolate trilinearly.
+std::vector<EstimatorSpec> odd_grid_specs() {
+    return {spec_of(EstimatorKind::central), spec_of(EstimatorKind::goss), spec_of(EstimatorKind::goss, -0.5, 6, 0.0),
+            spec_of(EstimatorKind::ideal_trunc, -0.5, 4), spec_of(EstimatorKind::ideal_trunc, -0.5, 6),
+            spec_of(EstimatorKind::ideal_trunc, -0.5, 10)};
+}
+// Their taps h_1..h_P from the definitions (goss_taps is checked against its formula above).
+std::vector<double> definition_taps(const EstimatorSpec& spec) {
+    if (spec.kind == EstimatorKind::central) return {0.5};
+    if (spec.kind == EstimatorKind::goss) {
+        const auto g = goss_taps(spec.alpha);
+        return {g.begin(), g.end()};
+    }
+    return sawtooth_taps(spec.width);
+}
+
+TEST_CASE("grid filters are exact on quadratics and miss cubics by their third moment", "[gradient][exact]") {
+    // An odd filter with 2 sum p h_p = 1 gives, at voxel i, sum h_p ((i+p)^2 - (i-p)^2) = 2i exactly
+    // and sum h_p ((i+p)^3 - (i-p)^3) = 3 i^2 + m3, m3 = 2 sum p^3 h_p. Trilinear interpolation
+    // reproduces the (bi)linear gradients of quadratics; along x it takes 3 x^2 to 3 (x^2 + t (1 - t)),
+    // t = frac(x). So for f = c (x - x0)^3 the x-derivative misses by exactly c (3 t (1 - t) + m3).
+    // Samples on multiples of 1/64 below 2^17 are exact in float: double rounding only (1e-9).
+    std::mt19937_64 rng(21);
+    const Geometry g = cube(32);
+    auto quadratic = [](const Vec3& x) { return 0.5 * x[0] * x[0] - 0.25 * x[1] * x[2] + 0.125 * x[2] * x[2] + x[0]; };
+    const Volume vq = sampled(g, quadratic);
+    const Volume vc = sampled(g, [](const Vec3& x) { return std::pow(x[0] - 16.0, 3) / 64.0 + 0.5 * x[1]; });
+    std::uniform_real_distribution<double> inside(7.0, 24.0);
+    for (const auto& spec : odd_grid_specs()) {
+        const std::vector<double> h = definition_taps(spec);
+        double m3 = 0.0;
+        for (std::size_t p = 1; p <= h.size(); ++p) m3 += 2.0 * std::pow(double(p), 3) * h[p - 1];
+        const GradientField fq(vq, spec), fc(vc, spec);
+        for (int n = 0; n < 50; ++n) {
+            const Vec3 x{inside(rng), inside(rng), inside(rng)};
+            INFO(estimator_label(spec) << " at " << x[0] << "," << x[1] << "," << x[2]);
+            const Vec3 gq = fq.at_index(x).gradient;
+            CHECK(gq[0] == Approx(x[0] + 1.0).margin(1e-9));
+            CHECK(gq[1] == Approx(-0.25 * x[2]).margin(1e-9));
+            CHECK(gq[2] == Approx(-0.25 * x[1] + 0.25 * x[2]).margin(1e-9));
+            const double t = x[0] - std::floor(x[0]);
+            const Vec3 gc = fc.at_index(x).gradient;
+            CHECK(gc[0] - 3.0 * std::pow(x[0] - 16.0, 2) / 64.0 == Approx((3.0 * t * (1.0 - t) + m3) / 64.0).margin(1e-9));
+            CHECK(gc[1] == Approx(0.5).margin(1e-9));
+        }
+    }
+}
+
+TEST_CASE("grid-filtered gradients of band-limited cosines: closed form at the voxels, derived bound between", "[gradient][exact]") {
+    // f = cos(wx i) cos(wy j) cos(wz k) with w = pi m / (n - 1) is its own whole-sample mirror
+    // extension, so every estimator sees it unbounded. At voxel i an odd filter returns
+    // -H(wx) sin(wx i) cos(wy j) cos(wz k), H(w) = 2 sum h_p sin(p w) (spectral: H = w exactly, the
+    // mirror period being 2n - 2); between voxels, the trilinear interpolation of those values.
+    // Tolerance: float samples (ulp/2 = 6e-8) times sum 2|h_p| <= 4.4, plus the float FFT round trip
+    // for spectral (2e-5, the test above): 3e-5.
+    // The error against the analytic gradient: D_x - f_x = (H/wx) (I[f_x] - f_x) + (H/wx - 1) f_x,
+    // and tensor-product linear interpolation misses by at most sum_a max|d_a^2 f_x| / 8 =
+    // wx |w|^2 / 8, so |D_x - f_x| <= |H(wx)| |w|^2 / 8 + |wx - H(wx)|.
+    Geometry g;
+    g.size = {25, 21, 17};
+    const double wx = 3.0 * pi / 24.0, wy = 2.0 * pi / 20.0, wz = pi / 16.0, w2 = wx * wx + wy * wy + wz * wz;
+    auto f = [&](const Vec3& x) { return std::cos(wx * x[0]) * std::cos(wy * x[1]) * std::cos(wz * x[2]); };
+    const Volume v = sampled(g, f);
+    fft::PlanCache plans(1, fft::Rigor::estimate);
+    std::vector<EstimatorSpec> specs = odd_grid_specs();
+    specs.push_back(spec_of(EstimatorKind::spectral));
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> anywhere(0.0, 16.0);
+    for (const auto& spec : specs) {
+        const GradientField field(v, spec, &plans, 2);
+        const std::array<double, 3> w{wx, wy, wz};
+        std::array<double, 3> H{};
+        for (int a = 0; a < 3; ++a) H[a] = spec.kind == EstimatorKind::spectral ? w[a] : odd_response(definition_taps(spec), w[a]);
+        // The filter's value at a voxel, axis a.
+        auto at_voxel = [&](int a, const std::array<double, 3>& i) {
+            double r = -H[a];
+            for (int b = 0; b < 3; ++b) r *= b == a ? std::sin(w[b] * i[b]) : std::cos(w[b] * i[b]);
+            return r;
+        };
+        double worst_bound_ratio = 0.0;
+        for (int n = 0; n < 200; ++n) {
+            const Vec3 x{anywhere(rng), anywhere(rng), anywhere(rng)};
+            const Vec3 got = field.at_index(x).gradient;
+            std::array<double, 3> base, t;
+            for (int a = 0; a < 3; ++a) base[a] = std::floor(x[a]), t[a] = x[a] - base[a];
+            for (int a = 0; a < 3; ++a) {
+                double expected = 0.0;
+                for (int corner = 0; corner < 8; ++corner) {
+                    std::array<double, 3> i;
+                    double weight = 1.0;
+                    for (int b = 0; b < 3; ++b) {
+                        const int bit = (corner >> b) & 1;
+                        i[b] = base[b] + bit;
+                        weight *= bit ? t[b] : 1.0 - t[b];
+                    }
+                    expected += weight * at_voxel(a, i);
+                }
+                Vec3 truth{1.0, 1.0, 1.0};
+                for (int b = 0; b < 3; ++b) truth[a] *= b == a ? -w[b] * std::sin(w[b] * x[b]) : std::cos(w[b] * x[b]);
+                const double bound = std::abs(H[a]) * w2 / 8.0 + std::abs(w[a] - H[a]);
+                INFO(estimator_label(spec) << " axis " << a << " at " << x[0] << "," << x[1] << "," << x[2]);
+                CHECK(got[a] == Approx(expected).margin(3e-5));
+                CHECK(std::abs(got[a] - truth[a]) <= bound + 3e-5);
+                worst_bound_ratio = std::max(worst_bound_ratio, std::abs(got[a] - truth[a]) / bound);
+            }
+        }
+        std::printf("cosines: %-18s H(wx)/wx %.5f, worst error / bound %.3f\n", estimator_label(spec).c_str(), H[0] / wx,
+                    worst_bound_ratio);
     }
 }
 
@@ -380,10 +528,12 @@ TEST_CASE("gradient_on_grid matches point evaluation, on the input grid and anot
 }
 
 TEST_CASE("Marschner-Lobb angular error at 1000 off-grid points (R4)", "[gradient][marschner-lobb]") {
-    // Mean and 95th percentile of the angle between estimated and analytic gradients. The issue's
-    // claim under test: the derivative of the Catmull-Rom cubic and of the prefiltered cubic
-    // B-spline beat central differences with trilinear interpolation in mean angle, at both sizes
-    // (the issue's peer figures are means). The B-spline also beats it at the 95th percentile;
+    // Mean and 95th percentile of the angle between estimated and analytic gradients. The claims
+    // under test (docs/methods.md 4.6): the derivative of the Catmull-Rom cubic and of the
+    // prefiltered cubic B-spline, Goss's filter and the truncated ideal derivative (on the grid,
+    // then trilinear) beat central differences with trilinear interpolation in mean angle, at both
+    // sizes. These are measured orderings; the bounds derived from the maths are in the cosine and
+    // polynomial tests above. The B-spline also beats it at the 95th percentile;
     // Catmull-Rom does not (its response varies with the offset, see sampled_response), so that
     // is printed, not asserted.
     const phantom::MarschnerLobb ml;
@@ -416,10 +566,14 @@ TEST_CASE("Marschner-Lobb angular error at 1000 off-grid points (R4)", "[gradien
             std::printf("  %-22s %7.3f %7.3f\n", estimator_label(spec).c_str(), mean, p95);
         }
         const auto central = stats.at("central");
-        for (const char* better : {"cubic-deriv a=-0.5", "bspline3-deriv"}) {
+        for (const char* better : {"cubic-deriv a=-0.5", "bspline3-deriv", "goss alpha=4", "ideal-trunc w=4",
+                                   "ideal-trunc w=6", "ideal-trunc w=10"}) {
             INFO(n << "^3: " << better << " vs central");
             CHECK(stats.at(better).first < central.first);
         }
         CHECK(stats.at("bspline3-deriv").second < central.second);
+        // Spectral (mirror) assumes data without content near Nyquist at the faces: it beats central
+        // at 64^3 (4.8 against 8.2 degrees) but only just at the classic 40^3 (21.0 against 22.0).
+        if (n == 64) CHECK(stats.at("spectral").first < central.first);
     }
 }

@@ -30,8 +30,8 @@ const ToolInfo gradient_shade_info{
     "gradient-shade", "Gradients by derivative filters [BLM], shaded iso-surface renderings and filter responses",
     "Gradients (per mm, honouring spacing and direction) at any position: central or intermediate differences "
     "interpolated trilinearly, the derivative of the Keys cubic (--a) or of the prefiltered cubic B-spline, the "
-    "truncated derivative of sinc (--width), Goss's Kaiser-windowed filter (--alpha), or exact i*omega by FFT "
-    "(spectral, periodic). -o renders the first iso-surface hit along parallel rays (the views of fvr-project), "
+    "truncated derivative of sinc on the grid (--width), Goss's Kaiser-windowed filter (--alpha), both then "
+    "interpolated trilinearly, or exact i*omega by FFT (spectral, mirror or periodic). -o renders the first iso-surface hit along parallel rays (the views of fvr-project), "
     "normals from the estimator, Lambert + Phong; --compare puts several estimators side by side.",
     true};
 
@@ -165,7 +165,7 @@ void add_gradient_shade_params(cli::ParamTable& params, GradientShadeOptions& op
     params.add("estimator", opt.estimator, "Gradient estimator").one_of(gradient::estimator_names());
     params.add("a", opt.a, "cubic-deriv: Keys parameter (-0.5 general use and the only value that reproduces ramps; -1.5 near the "
                "truncated ideal, -2 keeps more high frequencies and aliases more [BLM])");
-    params.add("width", opt.width, "ideal-trunc: support of the truncated derivative of sinc, 4, 6 or 10 samples");
+    params.add("width", opt.width, "ideal-trunc: support of the truncated derivative of sinc on the grid, 4, 6 or 10 samples (taps |p| <= width/2, the ends at half weight)");
     params.add("alpha", opt.alpha, "goss: Kaiser window parameter").at_least(0.0);
     params.add("spectral-boundary", opt.spectral_boundary,
                "spectral: mirror each beam (non-periodic data) or take it as periodic (exact for data periodic on the grid)")
