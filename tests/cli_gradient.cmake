@@ -27,6 +27,14 @@ add_test(NAME "gradient-shade: magnitude goldens, grids, vector files and the re
 set_tests_properties("gradient-shade: magnitude goldens, grids, vector files and the response table" PROPERTIES
   FIXTURES_REQUIRED ml20 LABELS "cli;golden")
 
+# --gradient-out and --magnitude-out values against analytic gradients on an anisotropic oblique grid (numpy,
+# pynrrd): spectral exact and central's closed form at the voxels, ramps on other grids, magnitude = norm.
+add_test(NAME "gradient-shade: --gradient-out values per mm against analytic gradients (cosines, ramps, other grids)"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv gradient_values.py
+          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/gradient-values)
+set_tests_properties("gradient-shade: --gradient-out values per mm against analytic gradients (cosines, ramps, other grids)"
+  PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
+
 # Bad input and usage.
 fovea_expect_failure(gradient-no-output 2 "give at least one output: -o, --gradient-out, --magnitude-out or --response-out$"
   INPUT ${WORK}/input.nrrd COMMAND gradient-shade ${WORK}/input.nrrd)

@@ -31,6 +31,15 @@ add_test(NAME "rotate: --transform with --invert equals the inverse transform wr
   COMMAND sh -c "set -e; \"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler-inverted.nrrd\" --transform \"${RWORK}/euler.tfm\" --invert --method cubic --reference \"${WORK}/input.nrrd\"; \
 \"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler-inverse.nrrd\" --transform \"${RWORK}/euler-inverse.tfm\" --method cubic --reference \"${WORK}/input.nrrd\"; \
 \"${BIN}/fovea-volume-compare\" \"${RWORK}/euler-inverted.nrrd\" \"${RWORK}/euler-inverse.nrrd\" --rtol 1e-6 --atol 1e-6 --ignore-metadata")
+# Accuracy of a rotation that is not an index copy: Gaussians on an anisotropic oblique grid, rotated 37 degrees
+# about an oblique axis, scaled and translated (and the same as an ITK transform file), against the analytically
+# moved function at the output's voxel positions; freq within its derived bound (tests/cli/rotate_values.py),
+# the spatial kernels less accurate.
+add_test(NAME "rotate: an oblique rotation with scaling matches the analytically moved object (freq within its bound)"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv rotate_values.py
+          ${BIN} ${FOVEA_TEST_DATA} ${RWORK}/values)
+set_tests_properties("rotate: an oblique rotation with scaling matches the analytically moved object (freq within its bound)"
+  PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
 # The report names the file's transform type (and the run succeeds: the exit status is not hidden by a regex).
 add_test(NAME "rotate: the report names the transform file's type"
   COMMAND sh -c "set -e; report=$(\"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler.nrrd\" --transform \"${RWORK}/euler.tfm\" --report -); \

@@ -15,6 +15,8 @@ is timed. Failure modes (issue 9):
   chirpz      resample-iso --fft chirpz against --fft fftw and against the analytic band-limited truth vs length
   rotation    rotate-scaled about z near 180 degrees (and about an oblique axis), single and round trip
   extremes    extreme ratios (x0.1 .. x20), axes of 1-16 samples, int16 clamping
+  gradient    gradient-shade's estimators on band-limited cosines from smooth to near Nyquist, at the voxels and
+              between them: where the truncated ideal derivative loses to central differences
 
 Results: <out>/stability.json (schema fovea-stability/1: measurements with the exact parameters of every command,
 and "zones" whose thresholds are derived from the measurements by the rules in derive_zones()), charts
@@ -759,6 +761,65 @@ def mode_int16(run, cfg):
                            "rounded and clamped here.", "rows": rows}
 
 
+GRADIENT_ESTIMATORS = [("central", ["--estimator", "central"]), ("intermediate", ["--estimator", "intermediate"]),
+                       ("cubic-deriv", ["--estimator", "cubic-deriv"]), ("bspline3-deriv", ["--estimator", "bspline3-deriv"]),
+                       ("ideal-trunc w=4", ["--estimator", "ideal-trunc", "--width", "4"]),
+                       ("ideal-trunc w=6", ["--estimator", "ideal-trunc", "--width", "6"]),
+                       ("ideal-trunc w=10", ["--estimator", "ideal-trunc", "--width", "10"]),
+                       ("goss", ["--estimator", "goss"]), ("spectral", ["--estimator", "spectral"])]
+GRADIENT_MARGIN = 8  # positions scored: at least this many input samples from either end of the beam
+
+
+def read_gradient_x(path):
+    """The x component of a gradient-shade --gradient-out NRRD ([z, y, x]) and the x positions of its grid."""
+    import nrrd
+
+    array, header = nrrd.read(path, index_order="C")
+    kinds = header.get("kinds", [])
+    if array.ndim != 4 or not kinds or kinds[0] not in ("vector", "3-vector", "covariant-vector"):
+        raise RuntimeError(f"{path}: not a 3-component vector volume (kinds {kinds})")
+    directions = [np.asarray(d, dtype=np.float64) for d in header["space directions"] if d is not None
+                  and np.all(np.isfinite(np.asarray(d, dtype=np.float64)))]
+    sizes = [int(v) for v in header["sizes"][1:]]
+    x = float(header["space origin"][0]) + float(directions[0][0]) * np.arange(sizes[0], dtype=np.float64)
+    return np.asarray(array[..., 0], dtype=np.float64), x
+
+
+def mode_gradient(run, cfg):
+    n = cfg["gradient_length"]
+    rows = []
+    for fraction in cfg["gradient_fractions"]:
+        m = max(1, round(fraction * (n - 1)))
+        w = math.pi * m / (n - 1)  # cos(w i) is its own whole-sample mirror extension: no boundary effect
+        i = np.arange(n, dtype=np.float64)
+        data = np.broadcast_to(np.cos(w * i)[None, None, :], (6, 6, n)).copy()
+        path = run.path("gradient_in.nrrd")
+        write_volume(path, data)
+        for where, grid_args in (("voxels", []), ("between", ["--spacing", f"{cfg['gradient_spacing']:g},1,1"])):
+            for eid, eargs in GRADIENT_ESTIMATORS:
+                out = run.path("gradient_out.nrrd")
+                r = run.run("gradient-shade", [path, "--gradient-out", out] + grid_args + eargs)
+                gx, x = read_gradient_x(out)
+                keep = (x >= GRADIENT_MARGIN) & (x <= n - 1 - GRADIENT_MARGIN)
+                truth = -w * np.sin(w * x[keep])
+                err = gx[:, :, keep] - truth[None, None, :]
+                rows.append({"nyquist_fraction": w / math.pi, "omega": w, "where": where, "estimator": eid,
+                             "command": r["command"], "positions": int(keep.sum()),
+                             "rel_rms": rms(err) / rms(truth), "max_abs": float(np.max(np.abs(err)))})
+    return {"description": f"f = cos(w x) along x ({n} x 6 x 6 samples, 1 mm; w = pi m / {n - 1}, so the whole-sample "
+                           "mirror extension every estimator uses is f itself), w from smooth to near Nyquist. "
+                           "gradient-shade --gradient-out with each estimator, at the voxels and on a grid of spacing "
+                           f"{cfg['gradient_spacing']:g} mm along x (--spacing, positions between the voxels); "
+                           "rel_rms = RMS of (d/dx estimate + w sin(w x)) over the RMS of w sin(w x), at the positions "
+                           f"at least {GRADIENT_MARGIN} samples from the ends.", "rows": rows}
+
+
+def gradient_losing_band(rows, estimator, where, against="central"):
+    """The measured frequencies (fractions of Nyquist) at which `estimator` is less accurate than `against`."""
+    err = {(r["estimator"], r["nyquist_fraction"]): r["rel_rms"] for r in rows if r["where"] == where}
+    return [f for (e, f) in sorted(err, key=lambda k: k[1]) if e == estimator and err[(e, f)] > err[(against, f)]]
+
+
 # ---------------------------------------------------------------------------------------------------
 # Zones: every threshold derived from the measurements by an explicit rule
 
@@ -1418,6 +1479,40 @@ def write_markdown(results, path, out_dir):
              + ", and the int16 output " + ("equals" if all(r["max_abs_int_vs_rounded_float"] <= 1 for r in it["rows"])
                                             else "**does not equal**") + " the float output rounded and clamped (to 1).")
     L.append("")
+    gr = m["gradient"]
+    L += ["## 7. Gradient estimators from smooth to near Nyquist", "", gr["description"], ""]
+    fractions = sorted({r["nyquist_fraction"] for r in gr["rows"]})
+    for where, title in (("voxels", "at the voxels"), ("between", "between the voxels")):
+        L += [f"Relative RMS error {title} (rows: w / pi):", "",
+              "| w / pi | " + " | ".join(e for e, _ in GRADIENT_ESTIMATORS) + " |",
+              "|---|" + "---|" * len(GRADIENT_ESTIMATORS)]
+        for f in fractions:
+            cells = [next(r["rel_rms"] for r in gr["rows"] if r["where"] == where and r["estimator"] == e
+                          and r["nyquist_fraction"] == f) for e, _ in GRADIENT_ESTIMATORS]
+            L.append(f"| {f:.3f} | " + " | ".join(fmt(c, ".2g") for c in cells) + " |")
+        L.append("")
+    parts = []
+    for width in (4, 6, 10):
+        eid = f"ideal-trunc w={width}"
+        on, off = gradient_losing_band(gr["rows"], eid, "voxels"), gradient_losing_band(gr["rows"], eid, "between")
+        parts.append(f"{eid} loses to central at w / pi = " + (", ".join(f"{f:.2f}" for f in on) or "none")
+                     + " at the voxels and " + (", ".join(f"{f:.2f}" for f in off) or "none") + " between them")
+    low = min(fractions)
+
+    def at(e, where):
+        return next(r["rel_rms"] for r in gr["rows"] if r["where"] == where and r["estimator"] == e
+                    and r["nyquist_fraction"] == low)
+    ratios = ", ".join(f"w={w} {at(f'ideal-trunc w={w}', 'voxels') / at('central', 'voxels'):.1f}x" for w in (4, 6, 10))
+    L.append("**Where it fails:** the truncated ideal derivative (`ideal-trunc`) is the sawtooth's Fourier series cut "
+             "at width/2 terms; its response is w - m3 w^3 / 6 + ... with m3 = -2, 3, 5 for widths 4, 6, 10 against "
+             "central differences' 1 (docs/methods.md 4.6), so on smooth, curved content it is biased and **less "
+             f"accurate than central differences**: at w / pi = {low:.3f} its error is {ratios} central's at the voxels. "
+             + "; ".join(parts) + ". It wins near Nyquist, where central differences' sin(w) falls away. It is exact "
+             "on ramps and quadratics (as are central and goss; docs/methods.md 4.6). Goss's window removes most of "
+             "the bias. At the voxels cubic-deriv is central differences (the Keys cubic's derivative at the "
+             "integers is [1/2, 0, -1/2]); only spectral is exact there, and between the voxels it inherits "
+             "trilinear interpolation's error.")
+    L.append("")
     L += ["## Runs", "", f"{results['runs']} tool runs in {results['seconds']:.0f} s. Versions: "
           + ", ".join(f"{k} {v}" for k, v in results["versions"].items()) + ".", ""]
     if results.get("failures"):
@@ -1429,7 +1524,7 @@ def write_markdown(results, path, out_dir):
 # ---------------------------------------------------------------------------------------------------
 
 
-TOOLS = ("resample-iso", "fvr-project", "rotate-scaled", "fovea-phantom")
+TOOLS = ("resample-iso", "fvr-project", "rotate-scaled", "fovea-phantom", "gradient-shade")
 
 
 def versions(run):
@@ -1458,7 +1553,8 @@ def config(smoke):
                 "fvr_pads": [0.0, 0.2, 0.5, 1.0], "chirpz_lengths": [8, 64, 512], "chirpz_beams": 2, "rot_size": 24,
                 "rot_methods": ["freq", "linear"], "rot_angles": [45.0, 150.0, 179.0, 180.0], "rot3_size": 0,
                 "rot3_angles": [], "extreme_length": 100, "extreme_beams": 2, "extreme_factors": [0.1, 0.5, 20.0],
-                "short_lengths": [1, 2, 3], "int16_heights": [30000, 32767]}
+                "short_lengths": [1, 2, 3], "int16_heights": [30000, 32767], "gradient_length": 40,
+                "gradient_fractions": [0.1, 0.5, 0.9], "gradient_spacing": 0.7}
     return {"gibbs_length": 64, "gibbs_factors": [1.5, 2.0, 3.2, 4.0], "wrap_lengths": [64, 128], "wrap_beams": 16,
             "wrap_factor": 2.0, "wrap_ramps": [0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0,
                                                48.0, 64.0],
@@ -1469,12 +1565,14 @@ def config(smoke):
             "rot_angles": [30.0, 45.0, 90.0, 135.0, 150.0, 170.0, 175.0, 178.0, 179.0, 179.5, 180.0],
             "rot3_size": 40, "rot3_angles": [45.0, 150.0, 170.0, 178.0, 179.5, 180.0],
             "extreme_length": 200, "extreme_beams": 4, "extreme_factors": [0.1, 0.2, 0.3, 0.5, 0.75, 0.9, 2.0, 5.0, 20.0],
-            "short_lengths": [1, 2, 3, 4, 5, 6, 8, 12, 16], "int16_heights": [16000, 29000, 30000, 31000, 32000, 32767]}
+            "short_lengths": [1, 2, 3, 4, 5, 6, 8, 12, 16], "int16_heights": [16000, 29000, 30000, 31000, 32000, 32767],
+            "gradient_length": 97, "gradient_fractions": [0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9],
+            "gradient_spacing": 0.7}
 
 
 MODES = [("gibbs", mode_gibbs), ("wraparound", mode_wraparound), ("fvr", mode_fvr), ("chirpz", mode_chirpz),
          ("rotation", mode_rotation), ("extreme_ratio", mode_extreme_ratio), ("short_axis", mode_short_axis),
-         ("int16", mode_int16)]
+         ("int16", mode_int16), ("gradient", mode_gradient)]
 
 
 def publish(results, out_dir, markdown):
