@@ -84,6 +84,13 @@ add_test(NAME "wavelet-preview: level 0 is fvr-project's image on the same optio
           -DWORK=${WORK} -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_wavelet_equals_fvr.cmake)
 set_tests_properties("wavelet-preview: level 0 is fvr-project's image on the same options (defaults, odd detectors, more levels)"
   PROPERTIES FIXTURES_REQUIRED head32 LABELS cli)
+# The coarse levels against what they must be (tests/cli/wavelet_levels.py): haar's are the block means of
+# fvr-project's image, bspline2's are bilinear between nodes 2^j apart; each coarser level is farther from L0.
+add_test(NAME "wavelet-preview: coarse levels are haar block means and bspline2 bilinear images of fvr-project's"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv wavelet_levels.py
+          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/wavelet-levels)
+set_tests_properties("wavelet-preview: coarse levels are haar block means and bspline2 bilinear images of fvr-project's"
+  PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
 # Decoding: 2-D FFTs of the band and slice grids (L at most 26), max|b| 2147: 4 eps L max|b| = 0.013.
 fovea_golden(wavelet_head32_bspline2_L2 wavelet-preview --decode ${CMAKE_CURRENT_SOURCE_DIR}/golden/wavelet_head32.fws --level 2
              RTOL 0 ATOL 0.013)
