@@ -249,6 +249,14 @@ fovea_expect_failure(missing-output 2 "output is required"
 fovea_expect_failure(report-and-output-on-stdout 2 "--report: cannot share stdout"
   COMMAND fovea-phantom head --size 8 -o - --report -)
 
+# --- volume-convert keeps the input's pixel type (issue 22): int32, int16 and uint8 (made from the real CT with
+# --type) convert between MetaImage and NRRD without --type into the same type, bit for bit; --type still rules.
+foreach(type int32 int16 uint8)
+  add_test(NAME "volume-convert keeps a ${type} input's pixel type without --type"
+    COMMAND sh -c "set -e; "${BIN}/fovea-volume-convert" "${FOVEA_TEST_DATA}/ct_chest_ctchest4.mha" -o "${WORK}/keep-${type}.mha" --type ${type} --quiet; "${BIN}/fovea-volume-convert" "${WORK}/keep-${type}.mha" -o "${WORK}/keep-${type}.nrrd"; "${BIN}/fovea-volume-info" "${WORK}/keep-${type}.nrrd" | grep -q '^pixel type: *${type}$'; "${BIN}/fovea-volume-compare" "${WORK}/keep-${type}.nrrd" "${WORK}/keep-${type}.mha" --rtol 0 --atol 0 > /dev/null; "${BIN}/fovea-volume-convert" "${WORK}/keep-${type}.mha" -o "${WORK}/keep-${type}-float.nrrd" --type float; "${BIN}/fovea-volume-info" "${WORK}/keep-${type}-float.nrrd" | grep -q '^pixel type: *float$'")
+  set_tests_properties("volume-convert keeps a ${type} input's pixel type without --type" PROPERTIES LABELS "cli;realdata")
+endforeach()
+
 # --- Pipes: '-' reads stdin and writes stdout as NRRD ---
 foreach(volume mr_epi_oblique_aniso_vox.mha mr_brain_pd_oblique_series.nrrd)
   add_test(NAME "pipe: volume-convert - -o - keeps ${volume}"

@@ -21,8 +21,11 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
                          "' (use " + io::volume_extensions_text + ")");
     io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     ctx.report_extra()["source_pixel_type"] = io::pixel_type_name(loaded.info.pixel_type);
+    io::VolumeOutputOptions out = opt.out;
+    out.type = io::resolve_input_type(ctx, out.type, loaded.info.pixel_type, opt.input);
+    ctx.report_extra()["output_pixel_type"] = out.type;
     auto stage = ctx.stage("write");
-    io::write_volume_output(ctx, loaded.volume, opt.output, opt.out);
+    io::write_volume_output(ctx, loaded.volume, opt.output, out);
 }
 
 }  // namespace
@@ -33,10 +36,13 @@ int main(int argc, char** argv) {
     fovea::cli::ParamTable params;
     params.add("input", opt.input, "Volume file or - for stdin").as(ParamRole::input).must();
     params.add("output", opt.output, "Output volume (.nrrd .nhdr .mha .mhd) or - for stdout (NRRD)").as(ParamRole::output).must();
-    fovea::io::add_volume_output_params(params, opt.out);
+    opt.out.type = "input";  // a converter keeps the pixel type unless asked
+    fovea::io::add_volume_output_params(params, opt.out, true);
     const fovea::ToolInfo info{"fovea-volume-convert", "Convert a volume between NRRD, NHDR, MetaImage (.mha/.mhd) and pipes",
-                               "Geometry (spacing, origin, oblique directions) and metadata are kept; voxels are exact "
-                               "when the output type can hold them, else rounded and clamped with a warning.",
+                               "Geometry (spacing, origin, oblique directions), metadata and the pixel type (unless --type) are "
+                               "kept; voxels pass through float32, so they are exact for 8- and 16-bit integers, float and "
+                               "integers up to 2^24 in magnitude; an output type that cannot hold them rounds and clamps "
+                               "with a warning.",
                                false};
     return fovea::run_tool(argc, argv, info, params, [&](fovea::ToolContext& ctx) { run(ctx, opt); });
 }
