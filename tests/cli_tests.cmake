@@ -190,6 +190,21 @@ fovea_expect_failure(nan-input-wavelet-preview 1 "${NAN_REFUSED}"
   INPUT ${BAD}/nan.nrrd COMMAND wavelet-preview ${BAD}/nan.nrrd -o ${WORK}/fail-nan-input-wavelet-preview/w.nrrd)
 fovea_expect_failure(nan-input-check-image 1 "${NAN_REFUSED}"
   INPUT ${BAD}/nan.nrrd OUTPUT ${OUT} COMMAND fovea-check-image ${BAD}/nan.nrrd --reference ${BAD}/nan.nrrd -o ${OUT})
+# volume-convert and check-image have the shared options too (issue 22 item 7): --nan (a converter keeps NaN/Inf by
+# default), --max-memory from the header before any data is read, --reference marked required in --help.
+fovea_expect_failure(nan-input-volume-convert 1 "${NAN_REFUSED}"
+  INPUT ${BAD}/nan.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/nan.nrrd -o ${OUT} --nan error)
+add_test(NAME "volume-convert keeps NaN/Inf by default and replaces them with --nan zero"
+  COMMAND sh -c "set -e; \"${BIN}/fovea-volume-convert\" \"${BAD}/nan.nrrd\" -o \"${WORK}/nan-kept.mha\"; \
+\"${BIN}/fovea-volume-info\" \"${WORK}/nan-kept.mha\" | grep -q '(2 NaN/Inf samples)'; \
+\"${BIN}/fovea-volume-convert\" \"${BAD}/nan.nrrd\" -o \"${WORK}/nan-zeroed.mha\" --nan zero --quiet; \
+\"${BIN}/fovea-volume-info\" \"${WORK}/nan-zeroed.mha\" | grep -q '^range: *0 .. 12$'")
+set_tests_properties("volume-convert keeps NaN/Inf by default and replaces them with --nan zero" PROPERTIES LABELS cli)
+fovea_expect_failure(volume-convert-over-budget 1 "ct_chest_ctchest4.nrrd: estimated peak memory [0-9]+ MiB exceeds --max-memory 1 MiB$"
+  OUTPUT ${OUT} COMMAND fovea-volume-convert ${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd -o ${OUT} --max-memory 1M)
+add_test(NAME "check-image: --help marks --reference as required" COMMAND ${BIN}/fovea-check-image --help)
+set_tests_properties("check-image: --help marks --reference as required" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "--reference REF REQUIRED")
 add_test(NAME "fvr-project: --nan zero replaces NaN/Inf with a warning"
   COMMAND ${BIN}/fvr-project ${BAD}/nan.nrrd --nan zero -o ${WORK}/nan-zero-projection.nrrd)
 set_tests_properties("fvr-project: --nan zero replaces NaN/Inf with a warning" PROPERTIES LABELS cli

@@ -64,7 +64,7 @@ CheckImageStep::CheckImageStep() {
         .as(ParamRole::input)
         .must();
     params.add("output", opt.output, "Check picture (.png .tif .exr) or .nrrd (values 0..1)").as(ParamRole::output).must();
-    params.add("reference", opt.reference, "The reference (fixed) volume").named("REF");
+    params.add("reference", opt.reference, "The reference (fixed) volume").named("REF").must();
     params.add("mode", opt.mode, "checkerboard of alternating tiles, or a 50/50 blend").one_of({"checkerboard", "blend"});
     params.add("plane", opt.plane, "Index plane shown: axial (i,j), coronal (i,k), sagittal (j,k)").one_of({"axial", "coronal", "sagittal"});
     params.add("slice", opt.slice, "Slice index across the plane [default: the middle one]").at_least(0);

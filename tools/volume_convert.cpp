@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // volume-convert: between NRRD, NHDR, MHA, MHD and pipes, geometry exact.
+#include <cmath>
+
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/memory_budget.hpp"
+#include "tools/common/nan_policy.hpp"
 #include "tools/common/tool.hpp"
 #include "tools/volume_io/volume_io.hpp"
 #include "tools/volume_io/volume_outputs.hpp"
@@ -11,7 +15,22 @@ namespace {
 struct Options {
     std::string input, output;
     fovea::io::VolumeOutputOptions out;
+    std::string nan = "propagate";  // a converter keeps the values it is given
+    std::string max_memory;
 };
+
+// From the header, before any data is read: what the process holds, the volume as float, and the
+// writer's encoding buffers (under a quarter of it: docs/benchmarks_io.md's memory table).
+void refuse_over_budget(fovea::ToolContext& ctx, const Options& opt) {
+    using namespace fovea;
+    if (files::is_stdio(opt.input)) return;  // known only once spooled; read_volume checks the samples then
+    const double budget = opt.max_memory.empty() ? physical_memory_bytes() : parse_memory_size(opt.max_memory, "--max-memory");
+    const Geometry header = io::read_volume_info(opt.input).geometry;
+    const double estimate = resident_memory_bytes() + 1.25 * double(header.voxel_count()) * sizeof(float);
+    ctx.report_extra()["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));
+    if (estimate > budget)
+        throw InputError(opt.input + ": estimated peak memory " + mib_text(estimate) + " exceeds --max-memory " + mib_text(budget));
+}
 
 void run(fovea::ToolContext& ctx, const Options& opt) {
     using namespace fovea;
@@ -19,7 +38,9 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     if (!io::is_volume_path(opt.output))
         throw UsageError(opt.output + ": unsupported volume format '" + files::extension_of(opt.output) +
                          "' (use " + io::volume_extensions_text + ")");
+    refuse_over_budget(ctx, opt);
     io::LoadedVolume loaded = io::read_input(ctx, opt.input);
+    apply_nan_policy(ctx, loaded.volume, opt.input, opt.nan);
     ctx.report_extra()["source_pixel_type"] = io::pixel_type_name(loaded.info.pixel_type);
     io::VolumeOutputOptions out = opt.out;
     out.type = io::resolve_input_type(ctx, out.type, loaded.info.pixel_type, opt.input);
@@ -38,11 +59,15 @@ int main(int argc, char** argv) {
     params.add("output", opt.output, "Output volume (.nrrd .nhdr .mha .mhd) or - for stdout (NRRD)").as(ParamRole::output).must();
     opt.out.type = "input";  // a converter keeps the pixel type unless asked
     fovea::io::add_volume_output_params(params, opt.out, true);
+    fovea::add_nan_param(params, opt.nan);
+    params.add("max-memory", opt.max_memory,
+               "Refuse an input whose estimated peak memory (from its header) exceeds this [default: physical memory]")
+        .named("SIZE");
     const fovea::ToolInfo info{"fovea-volume-convert", "Convert a volume between NRRD, NHDR, MetaImage (.mha/.mhd) and pipes",
                                "Geometry (spacing, origin, oblique directions), metadata and the pixel type (unless --type) are "
                                "kept; voxels pass through float32, so they are exact for 8- and 16-bit integers, float and "
                                "integers up to 2^24 in magnitude; an output type that cannot hold them rounds and clamps "
-                               "with a warning.",
+                               "with a warning. NaN/Inf are kept unless --nan says otherwise (integer outputs clamp them).",
                                false};
     return fovea::run_tool(argc, argv, info, params, [&](fovea::ToolContext& ctx) { run(ctx, opt); });
 }
