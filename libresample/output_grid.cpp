@@ -16,19 +16,19 @@ Vec3 per_axis(const std::vector<T>& values, const char* name) {
     throw std::invalid_argument(std::string(name) + ": expected 1 or 3 values");
 }
 
-bool same_direction(const Mat3& a, const Mat3& b) {
-    for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c)
-            if (std::abs(a[r][c] - b[r][c]) > 1e-6) return false;
-    return true;
-}
-
 std::size_t rounded_size(double n) {
     if (!(n < 1e12)) throw std::invalid_argument("output size is absurdly large");
     return std::max<std::size_t>(1, std::size_t(std::llround(n)));
 }
 
 }  // namespace
+
+bool same_direction(const Mat3& a, const Mat3& b) {
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c)
+            if (std::abs(a[r][c] - b[r][c]) > 1e-6) return false;
+    return true;
+}
 
 ResampleGrid plan_output_grid(const Geometry& in, const GridRequest& request) {
     const int given = int(!request.spacing.empty()) + int(!request.factor.empty()) + int(!request.size.empty()) +

@@ -43,5 +43,7 @@ struct ResampleGrid {
 // not change are identities. `like` must share the input's direction (a
 // rotation is rotate-scaled's job). Throws std::invalid_argument.
 ResampleGrid plan_output_grid(const Geometry& input, const GridRequest& request);
+// Direction matrices equal to 1e-6 per entry (what --like requires of its reference).
+bool same_direction(const Mat3& a, const Mat3& b);
 
 }  // namespace fovea

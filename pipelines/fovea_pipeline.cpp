@@ -17,6 +17,7 @@
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
+#include "tools/common/parse_errors.hpp"
 
 namespace {
 
@@ -154,7 +155,7 @@ int main(int argc, char** argv) {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
         if (e.get_exit_code() == 0) return app.exit(e);
-        std::cerr << "fovea-pipeline: " << e.what() << " (see --help)\n";
+        std::cerr << "fovea-pipeline: " << fovea::cli::explain_parse_error(app, e) << " (see --help)\n";
         return 2;
     }
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipelines/pipeline_run.hpp"
+#include "tools/common/counted.hpp"
 
 #include <signal.h>
 #include <sys/prctl.h>
@@ -304,7 +305,7 @@ void announce(const json& r, bool quiet) {
     std::cerr << "fovea-pipeline: " << r["status"].get<std::string>() << " " << r["input"].get<std::string>();
     if (r.contains("error")) std::cerr << ": " << r["error"].get<std::string>();
     else
-        std::cerr << " (" << r["outputs"].size() << " outputs, " << std::round(r.value("seconds", 0.0) * 10.0) / 10.0 << " s)";
+        std::cerr << " (" << counted(r["outputs"].size(), "output") << ", " << std::round(r.value("seconds", 0.0) * 10.0) / 10.0 << " s)";
     std::cerr << "\n";
 }
 

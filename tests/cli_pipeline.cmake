@@ -55,6 +55,12 @@ foreach(spec slice-interpolation xray-preview registration-resampling)
             ${WORK}/pipeline-equals-${spec} ${PIPELINES} ${FOVEA_TEST_DATA})
   set_tests_properties("pipeline: ${spec} equals its tools run one by one" PROPERTIES LABELS "cli;realdata")
 endforeach()
+# Counts agree with their nouns (issue 22 item 6): one output is "1 output".
+add_test(NAME "pipeline: the progress line says 1 output"
+  COMMAND ${BIN}/fovea-pipeline run slice-interpolation --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd
+          --set output_dir=${WORK}/pipeline-one-output --force)
+set_tests_properties("pipeline: the progress line says 1 output" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "ok .*mr_epi_oblique_aniso_vox.nrrd \\(1 output, [0-9.]+ s\\)")
 add_test(NAME "pipeline: batch (workers, failures, summary, resume, provenance, memory budget)"
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_batch.sh ${BIN} ${BIN}/fovea-volume-compare ${WORK}/pipeline-batch
           ${PIPELINES} ${FOVEA_TEST_DATA})

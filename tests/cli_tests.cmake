@@ -245,11 +245,11 @@ fovea_expect_failure(resample-window-needs-freq 2 "--window applies to --method 
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --factor 1,1,2 --window none)
 fovea_expect_failure(resample-bad-slice-thickness 2 "--slice-thickness: 'thin' is not auto, estimate or a thickness in mm >= 0"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --factor 1,1,2 --slice-thickness thin)
-fovea_expect_failure(resample-like-rotated 2 "direction differs from the input's"
+fovea_expect_failure(resample-like-rotated 1 "pd_oblique_series.nrrd: its grid's axes point other ways than the input's; .* use rotate-scaled --reference "
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --like ${PD})
 fovea_expect_failure(unknown-option 2 "^fovea-volume-convert: .*--speling.*\\(see --help\\)$"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${WORK}/input.nrrd -o ${OUT} --speling 3)
-fovea_expect_failure(bad-pixel-type 2 "--type: expected one of float, double"
+fovea_expect_failure(bad-pixel-type 2 "--type: expected one of input, float, double"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${WORK}/input.nrrd -o ${OUT} --type complex)
 fovea_expect_failure(bad-list-length 2 "--spacing: expected 1 or 3 values, got 2"
   OUTPUT ${OUT} COMMAND fovea-phantom head --spacing 1,2 -o ${OUT})
@@ -271,6 +271,24 @@ foreach(type int32 int16 uint8)
     COMMAND sh -c "set -e; "${BIN}/fovea-volume-convert" "${FOVEA_TEST_DATA}/ct_chest_ctchest4.mha" -o "${WORK}/keep-${type}.mha" --type ${type} --quiet; "${BIN}/fovea-volume-convert" "${WORK}/keep-${type}.mha" -o "${WORK}/keep-${type}.nrrd"; "${BIN}/fovea-volume-info" "${WORK}/keep-${type}.nrrd" | grep -q '^pixel type: *${type}$'; "${BIN}/fovea-volume-compare" "${WORK}/keep-${type}.nrrd" "${WORK}/keep-${type}.mha" --rtol 0 --atol 0 > /dev/null; "${BIN}/fovea-volume-convert" "${WORK}/keep-${type}.mha" -o "${WORK}/keep-${type}-float.nrrd" --type float; "${BIN}/fovea-volume-info" "${WORK}/keep-${type}-float.nrrd" | grep -q '^pixel type: *float$'")
   set_tests_properties("volume-convert keeps a ${type} input's pixel type without --type" PROPERTIES LABELS "cli;realdata")
 endforeach()
+
+# --- Messages that follow the conventions (issue 22 item 6): bad input names its file and exits 1; a typo'd
+# option or command is named with the closest one; ITK's text never reaches the user.
+fovea_expect_failure(resample-like-other-direction 1
+  "ct_head_promed0051.nrrd: its grid's axes point other ways than the input's; resample-iso resamples along the input's index axes and cannot rotate: use rotate-scaled --reference .*/ct_head_promed0051.nrrd$"
+  OUTPUT ${OUT} COMMAND resample-iso ${FOVEA_TEST_DATA}/mr_brain_pd_oblique_series.nrrd -o ${OUT} --like ${FOVEA_TEST_DATA}/ct_head_promed0051.nrrd)
+file(WRITE ${BAD}/composite.h5 "HDF5 signature would be here\n")
+fovea_expect_failure(transform-h5 1
+  "composite.h5: unsupported transform file type '.h5': fovea reads ITK text transforms \\(.tfm, .txt\\); convert others, e.g. ANTs' ConvertTransformFile 3 IN OUT.txt or SimpleITK's ReadTransform and WriteTransform$"
+  INPUT ${BAD}/composite.h5 OUTPUT ${OUT} COMMAND rotate-scaled ${WORK}/input.nrrd -o ${OUT} --transform ${BAD}/composite.h5)
+fovea_expect_failure(typo-suggests-option 2 "^resample-iso: unknown option '--spacnig' \\(did you mean --spacing\\?\\) \\(see --help\\)$"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacnig 1)
+fovea_expect_failure(typo-suggests-pipeline-option 2 "^fovea-pipeline: unknown option '--dryrun' \\(did you mean --dry-run\\?\\) \\(see --help\\)$"
+  COMMAND fovea-pipeline run xray-preview --dryrun)
+fovea_expect_failure(typo-suggests-command 2 "^fovea-pipeline: unknown command 'rn' \\(did you mean run\\?\\); the commands are run, export, schema \\(see --help\\)$"
+  COMMAND fovea-pipeline rn)
+fovea_expect_failure(unexpected-arguments 2 "^resample-iso: unexpected arguments 'extra1 extra2' \\(see --help\\)$"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 extra1 extra2)
 
 # --- Pipes: '-' reads stdin and writes stdout as NRRD ---
 foreach(volume mr_epi_oblique_aniso_vox.mha mr_brain_pd_oblique_series.nrrd)

@@ -3,6 +3,7 @@
 # the common main, reports and atomic file handling.
 add_library(fovea_cli STATIC
   common/params.cpp
+  common/parse_errors.cpp
   common/tool.cpp
   common/files.cpp
   common/step.cpp

@@ -67,8 +67,13 @@ GridRequest grid_request(const ResampleIsoOptions& opt, ToolContext* ctx) {
 }
 
 ResampleGrid planned_grid(const Geometry& input, const ResampleIsoOptions& opt, ToolContext* ctx) {
+    const GridRequest request = grid_request(opt, ctx);
+    // Bad input, not bad usage: the reference file's grid is turned against the input's.
+    if (request.like && !same_direction(request.like->direction, input.direction))
+        throw InputError(opt.like, "its grid's axes point other ways than the input's; resample-iso resamples along the "
+                                   "input's index axes and cannot rotate: use rotate-scaled --reference " + opt.like);
     try {
-        return plan_output_grid(input, grid_request(opt, ctx));
+        return plan_output_grid(input, request);
     } catch (const std::invalid_argument& e) {
         throw UsageError(std::string("output grid: ") + e.what());
     }

@@ -17,7 +17,9 @@ mkdir -p "$work"
 # The scratch tree: the repository as it is now (without build trees), refreshed on every run.
 rm -rf "$src.new"
 mkdir -p "$src.new"
-(cd "$root" && tar --exclude=./.git --exclude=./build --exclude=./xray-preview-out -cf - .) | tar -xf - -C "$src.new"
+# -m: every file gets the time of extraction, so the build below recompiles anything an interrupted earlier
+# run left compiled from a mutated source (the copy's original times would be older than those objects).
+(cd "$root" && tar --exclude=./.git --exclude=./build --exclude=./xray-preview-out -cf - .) | tar -xmf - -C "$src.new"
 rm -rf "$src" && mv "$src.new" "$src"
 (cd "$src" && git init -q && git add -A && git -c user.name=mutate -c user.email=mutate@localhost commit -q --allow-empty -m scratch)
 cmake -S "$src" -B "$bld" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null

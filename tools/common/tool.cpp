@@ -15,6 +15,7 @@
 #include "libresample/fft_plan_cache.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/parse_errors.hpp"
 
 namespace fovea {
 namespace {
@@ -206,7 +207,7 @@ int run_tool(int argc, char** argv, const ToolInfo& info, cli::ParamTable& param
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::cerr << info.name << ": " << e.what() << " (see --help)\n";
+        std::cerr << info.name << ": " << cli::explain_parse_error(app, e) << " (see --help)\n";
         return 2;
     } catch (const UsageError& e) {
         std::cerr << info.name << ": " << e.what() << " (see --help)\n";

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "tools/volume_io/dicom_series.hpp"
+#include "tools/common/counted.hpp"
 
 #include <itkGDCMImageIO.h>
 #include <itkGDCMSeriesFileNames.h>
@@ -200,7 +201,7 @@ Series open_series(const std::string& folder, const std::string& uid) {
     } else {
         std::string list;
         for (const SeriesSummary& s : all)
-            list += (list.empty() ? "" : "; ") + s.uid + " (" + std::to_string(s.files) + " files" +
+            list += (list.empty() ? "" : "; ") + s.uid + " (" + counted(s.files, "file") +
                     (s.description.empty() ? "" : ", \"" + s.description + "\"") + ")";
         throw InputError(folder, std::to_string(all.size()) + " DICOM series; choose one with --series UID: " + list);
     }

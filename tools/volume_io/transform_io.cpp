@@ -71,8 +71,6 @@ AffineTransform probe(const Transform3& t, const std::string& path, const std::s
 // reads HDF5 by another path we do not link): every "Transform:" line of a
 // .tfm/.txt must name TYPE_double_N_M or TYPE_float_N_M.
 std::string transform_text_problem(const std::string& path) {
-    const std::string ext = std::filesystem::path(path).extension().string();
-    if (ext != ".tfm" && ext != ".txt") return {};
     // Parameter counts of the supported types; ITK dereferences garbage when a count
     // does not match its type, or when parameters come before any "Transform:" (found by fuzzing).
     static const std::map<std::string, std::pair<std::vector<std::size_t>, std::vector<std::size_t>>> counts{
@@ -136,6 +134,12 @@ std::string transform_text_problem(const std::string& path) {
 
 LoadedTransform read_affine_transform(const std::string& path) {
     files::check_input_file(path);
+    // Only ITK's text IO is linked: its HDF5 IO would load about 30 more libraries (curl, TLS, Kerberos) into
+    // every tool, and ITK's own message for other suffixes is a paragraph about IO factories.
+    if (const std::string ext = files::extension_of(path); ext != ".tfm" && ext != ".txt")
+        throw InputError(path, "unsupported transform file type '" + ext +
+                                   "': fovea reads ITK text transforms (.tfm, .txt); convert others, e.g. ANTs' "
+                                   "ConvertTransformFile 3 IN OUT.txt or SimpleITK's ReadTransform and WriteTransform");
     itk::TransformFactoryBase::RegisterDefaultTransforms();
     auto reader = itk::TransformFileReaderTemplate<double>::New();
     reader->SetFileName(path);

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "tools/volume_io/volume_io.hpp"
+#include "tools/common/counted.hpp"
 
 #include <cstdio>
 #include <itkImage.h>
@@ -573,7 +574,7 @@ VolumeFileInfo dicom_info(const std::string& folder, dicom::Series& series) {
         std::snprintf(text, sizeof text, "%.17g", series.slice_thickness);
         info.metadata["NRRD_thicknesses[2]"] = text;
     }
-    info.geometry_source = "DICOM " + std::to_string(series.files.size()) + " slices sorted along the normal";
+    info.geometry_source = "DICOM " + counted(series.files.size(), "slice") + " sorted along the normal";
     info.warnings = series.warnings;
     return info;
 }
@@ -588,7 +589,7 @@ bool is_folder(const std::string& path) {
 std::vector<std::string> dicom_series_lines(const std::string& folder) {
     std::vector<std::string> out;
     for (const dicom::SeriesSummary& s : dicom::list_series(folder))
-        out.push_back(s.uid + "  " + std::to_string(s.files) + " files" + (s.description.empty() ? "" : "  " + s.description));
+        out.push_back(s.uid + "  " + counted(s.files, "file") + (s.description.empty() ? "" : "  " + s.description));
     return out;
 }
 
