@@ -68,6 +68,11 @@ foreach(interp linear cubic)
                RTOL 0 ATOL 0.019)
   set_tests_properties("golden: fvr_head32_oblique_${interp}" PROPERTIES FIXTURES_REQUIRED head32)
 endforeach()
+# Turntable keys in numeric order in the header (issue 22 item 9): zero-padded view indices.
+add_test(NAME "fvr-project: a turntable's view keys are in numeric order"
+  COMMAND sh -c "\"${BIN}/fvr-project\" \"${WORK}/head32.nrrd\" -o \"${WORK}/turntable12.nrrd\" --views 12 --detector 8 --plan estimate --quiet && grep -ao 'fovea_view_[0-9]*' \"${WORK}/turntable12.nrrd\" | tr '\\n' ' '")
+set_tests_properties("fvr-project: a turntable's view keys are in numeric order" PROPERTIES FIXTURES_REQUIRED head32 LABELS cli
+  PASS_REGULAR_EXPRESSION "fovea_view_00 fovea_view_01 fovea_view_02 fovea_view_03 fovea_view_04 fovea_view_05 fovea_view_06 fovea_view_07 fovea_view_08 fovea_view_09 fovea_view_10 fovea_view_11 ")
 fovea_golden(fvr_head32_raysum_turntable4 fvr-project ${WORK}/head32.nrrd --method raysum --views 4 --detector 40,30)
 set_tests_properties("golden: fvr_head32_raysum_turntable4" PROPERTIES FIXTURES_REQUIRED head32)
 # 3-D FFT of 384 x 384 x 162 (L 24.5), the 96^2 slice (13.2), 64 taps (6): L 43.7, max|b| 221059: 2.3.
@@ -91,6 +96,12 @@ add_test(NAME "wavelet-preview: coarse levels are haar block means and bspline2 
           ${BIN} ${FOVEA_TEST_DATA} ${WORK}/wavelet-levels)
 set_tests_properties("wavelet-preview: coarse levels are haar block means and bspline2 bilinear images of fvr-project's"
   PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
+# Fewer levels than the default is said, in one line and in the report (issue 22 item 8): the oblique EPI's slice
+# grid is too small for bspline2's 41-tap filters at 3 levels.
+add_test(NAME "wavelet-preview: says when the default 3 levels do not fit"
+  COMMAND sh -c "\"${BIN}/wavelet-preview\" \"${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd\" -o \"${WORK}/epi-levels.nrrd\" --plan estimate --report - 2>&1")
+set_tests_properties("wavelet-preview: says when the default 3 levels do not fit" PROPERTIES LABELS "cli;realdata"
+  PASS_REGULAR_EXPRESSION "\"levels\": 2,.*\"levels_requested\": \"default \\(3\\)\".*2 levels instead of the default 3: bspline2's 41-tap analysis filters need slice-grid sides of at least 164")
 # Decoding: 2-D FFTs of the band and slice grids (L at most 26), max|b| 2147: 4 eps L max|b| = 0.013.
 fovea_golden(wavelet_head32_bspline2_L2 wavelet-preview --decode ${CMAKE_CURRENT_SOURCE_DIR}/golden/wavelet_head32.fws --level 2
              RTOL 0 ATOL 0.013)

@@ -39,9 +39,13 @@ Volume turntable_stack(const std::vector<Volume>& images, const std::vector<Dete
     Geometry g = images[0].geometry;
     g.size[2] = images.size();
     Volume stack(g);
+    // Indices zero-padded to the same width: headers list keys sorted as text, and view_10 must not come before view_2.
+    const std::size_t width = std::to_string(images.size() - 1).size();
     for (std::size_t v = 0; v < images.size(); ++v) {
         std::copy(images[v].samples.begin(), images[v].samples.end(), stack.samples.begin() + std::ptrdiff_t(v * images[0].samples.size()));
-        stack.metadata["fovea_view_" + std::to_string(v) + "_direction"] = direction_text(detectors[v].direction);
+        std::string index = std::to_string(v);
+        index.insert(0, width - index.size(), '0');
+        stack.metadata["fovea_view_" + index + "_direction"] = direction_text(detectors[v].direction);
     }
     stack.metadata["fovea_projection"] = images[0].metadata.at("fovea_projection");
     stack.metadata["fovea_turntable"] = "slice k is view k; geometry is view 0's detector";

@@ -8,6 +8,7 @@
 #include "libfvr/fourier_wavelets.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/counted.hpp"
 #include "tools/common/nan_policy.hpp"
 #include "tools/wavelet_stream.hpp"
 
@@ -151,6 +152,13 @@ Volume WaveletPreviewStep::run(ToolContext& ctx, Volume volume, const std::strin
         return regrid_slice(std::move(extracted), grid, divisible(grid.width), divisible(grid.height), ctx.plans(1));
     }();
     const std::size_t levels = requested ? requested : std::min<std::size_t>(3, max_levels(slice.width, slice.height, wavelet));
+    if (!requested && levels < 3)
+        ctx.warn(counted(levels, "level") + " instead of the default 3: " + opt.wavelet + "'s " +
+                 std::to_string(analysis_length(wavelet)) + "-tap analysis filters need slice-grid sides of at least " +
+                 std::to_string(analysis_length(wavelet) * 4) + " for 3 levels, and this view's grid is " +
+                 std::to_string(slice.width) + " x " + std::to_string(slice.height) +
+                 " (--wavelet haar, or a larger --oversample, allows more)");
+    ctx.report_extra()["levels_requested"] = requested ? nlohmann::json(requested) : nlohmann::json("default (3)");
     if (levels > max_levels(slice.width, slice.height, wavelet))
         throw UsageError("--levels: " + std::to_string(levels) + " levels need longer sides than the " + std::to_string(slice.width) +
                          " x " + std::to_string(slice.height) + " slice grid with " + opt.wavelet + " (at most " +
