@@ -279,8 +279,14 @@ fovea_expect_failure(report-and-output-on-stdout 2 "--report: cannot share stdou
 # --type) convert between MetaImage and NRRD without --type into the same type, bit for bit; --type still rules.
 foreach(type int32 int16 uint8)
   add_test(NAME "volume-convert keeps a ${type} input's pixel type without --type"
-    COMMAND sh -c "set -e; "${BIN}/fovea-volume-convert" "${FOVEA_TEST_DATA}/ct_chest_ctchest4.mha" -o "${WORK}/keep-${type}.mha" --type ${type} --quiet; "${BIN}/fovea-volume-convert" "${WORK}/keep-${type}.mha" -o "${WORK}/keep-${type}.nrrd"; "${BIN}/fovea-volume-info" "${WORK}/keep-${type}.nrrd" | grep -q '^pixel type: *${type}$'; "${BIN}/fovea-volume-compare" "${WORK}/keep-${type}.nrrd" "${WORK}/keep-${type}.mha" --rtol 0 --atol 0 > /dev/null; "${BIN}/fovea-volume-convert" "${WORK}/keep-${type}.mha" -o "${WORK}/keep-${type}-float.nrrd" --type float; "${BIN}/fovea-volume-info" "${WORK}/keep-${type}-float.nrrd" | grep -q '^pixel type: *float$'")
-  set_tests_properties("volume-convert keeps a ${type} input's pixel type without --type" PROPERTIES LABELS "cli;realdata")
+    COMMAND sh -c "set -e; \"${BIN}/fovea-volume-convert\" \"${FOVEA_TEST_DATA}/ct_chest_ctchest4.mha\" -o \"${WORK}/keep-${type}.mha\" --type ${type} --quiet; \
+\"${BIN}/fovea-volume-convert\" \"${WORK}/keep-${type}.mha\" -o \"${WORK}/keep-${type}.nrrd\"; \
+\"${BIN}/fovea-volume-info\" \"${WORK}/keep-${type}.nrrd\" | grep -q '^pixel type: *${type}$'; \
+\"${BIN}/fovea-volume-compare\" \"${WORK}/keep-${type}.nrrd\" \"${WORK}/keep-${type}.mha\" --rtol 0 --atol 0 > /dev/null; \
+\"${BIN}/fovea-volume-convert\" \"${WORK}/keep-${type}.mha\" -o \"${WORK}/keep-${type}-float.nrrd\" --type float; \
+\"${BIN}/fovea-volume-info\" \"${WORK}/keep-${type}-float.nrrd\" | grep -q '^pixel type: *float$'; echo checked")
+  set_tests_properties("volume-convert keeps a ${type} input's pixel type without --type" PROPERTIES LABELS "cli;realdata"
+    PASS_REGULAR_EXPRESSION "checked")
 endforeach()
 
 # --- Messages that follow the conventions (issue 22 item 6): bad input names its file and exits 1; a typo'd
