@@ -68,6 +68,32 @@ foreach(interp linear cubic)
                RTOL 0 ATOL 0.019)
   set_tests_properties("golden: fvr_head32_oblique_${interp}" PROPERTIES FIXTURES_REQUIRED head32)
 endforeach()
+# The border warning judges the border after --clamp-below and --offset, with advice that fits the data (issue 22
+# item 1): an offset that made it far from 0, a CT's padding outside its scan circle, a CT in HU, a border with signal.
+file(WRITE ${WORK}/bright-border.nrrd "NRRD0004\ntype: float\ndimension: 3\nsizes: 3 3 3\nencoding: ascii\n\n100 100 100 100 100 100 100 100 100 100 100 100 100 300 100 100 100 100 100 100 100 100 100 100 100 100 100\n")
+set(border_cases
+  "phantom-offset|${WORK}/head32.nrrd --offset 1024|border averages 1024, far from 0: .* it averages 0 without --offset 1024: drop the offset"
+  "mr-offset|${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd --offset 1024|without --offset 1024: drop the offset"
+  "chest|${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd|[0-9.]+ % of it lies below -1500 \\(a CT's padding outside its scan circle, e.g. -3024\\): --clamp-below -1024 makes that air, and --offset 1024 makes air 0"
+  "chest-offset|${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd --offset 1024|--clamp-below -1024 makes that air\n"
+  "ct-head|${FOVEA_TEST_DATA}/ct_head_promed0051.nrrd|[0-9.]+ % of it is CT air in HU \\(about -1024\\): use --offset 1024"
+  "signal|${WORK}/bright-border.nrrd|border averages 100, far from 0: .*it holds signal, not background .*: --offset -100 removes its mean")
+foreach(case IN LISTS border_cases)
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 args)
+  list(GET parts 2 regex)
+  separate_arguments(args UNIX_COMMAND "${args}")
+  add_test(NAME "fvr-project: border advice fits the data (${name})"
+    COMMAND ${BIN}/fvr-project ${args} -o ${WORK}/border-${name}.nrrd --detector 16 --plan estimate)
+  set_tests_properties("fvr-project: border advice fits the data (${name})" PROPERTIES FIXTURES_REQUIRED head32 LABELS "cli;realdata"
+    PASS_REGULAR_EXPRESSION "${regex}")
+endforeach()
+add_test(NAME "fvr-project: no border warning once the padding is air and air is 0"
+  COMMAND ${BIN}/fvr-project ${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd --clamp-below -1024 --offset 1024 -o ${WORK}/border-clean.nrrd
+          --detector 16 --plan estimate)
+set_tests_properties("fvr-project: no border warning once the padding is air and air is 0" PROPERTIES LABELS "cli;realdata"
+  FAIL_REGULAR_EXPRESSION "warning")
 # Turntable keys in numeric order in the header (issue 22 item 9): zero-padded view indices.
 add_test(NAME "fvr-project: a turntable's view keys are in numeric order"
   COMMAND sh -c "\"${BIN}/fvr-project\" \"${WORK}/head32.nrrd\" -o \"${WORK}/turntable12.nrrd\" --views 12 --detector 8 --plan estimate --quiet && grep -ao 'fovea_view_[0-9]*' \"${WORK}/turntable12.nrrd\" | tr '\\n' ' '")

@@ -46,6 +46,10 @@ void add_projection_params(cli::ParamTable& params, ProjectionOptions& opt) {
     params.add("keep-outside", opt.keep_outside,
                "fourier: keep the values of pixels whose rays miss the volume (aliasing replicas), instead of 0");
     params.add("offset", opt.offset, "Add this to every sample before projecting (1024 makes CT air 0 in HU)").named("VALUE");
+    params.add("clamp-below", opt.clamp_below,
+               "Raise samples below VALUE to VALUE, before --offset (-1024 makes a CT's padding outside its scan circle, "
+               "e.g. -3024, air)")
+        .named("VALUE");
     params.add("spectrum-cache", opt.spectrum_cache,
                "Keep the volume's padded spectrum in FILE; later runs on the same volume and parameters skip the 3-D FFT "
                "(a cache from other data or parameters is refused)")
@@ -101,31 +105,73 @@ void apply_outside_policy(Volume& image, const Detector& det, const Geometry& vo
     if (!opt.keep_outside) zero_outside_volume(image, det, volume);
 }
 
-// Projections treat everything outside the volume as 0; a border far from 0
-// (CT air at -1024 HU) projects as a bright box and aliases in Fourier views.
-void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& opt, const std::string& file) {
-    if (opt.offset != 0.0)
-        for (float& s : v.samples) s = float(double(s) + opt.offset);
+namespace {
+
+struct BorderStats {
+    double mean = 0.0;           // over the samples on the volume's faces
+    double air = 0.0;            // the share of them in [-1100, -900]: air of a CT in HU
+    double below_padding = 0.0;  // the share of them below -1500: a CT's padding outside its scan circle
+    double range = 0.0;          // the largest |sample| of the volume
+};
+
+BorderStats border_stats(const Volume& v) {
     const Index3& n = v.size();
-    double border = 0.0, range = 0.0;
-    std::size_t count = 0;
+    BorderStats b;
+    std::size_t count = 0, padding = 0, air = 0;
     for (std::size_t k = 0; k < n[2]; ++k)
         for (std::size_t j = 0; j < n[1]; ++j)
             for (std::size_t i = 0; i < n[0]; ++i) {
-                range = std::max(range, std::abs(double(v.at(i, j, k))));
+                const double s = v.at(i, j, k);
+                b.range = std::max(b.range, std::abs(s));
                 if (i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2]) {
-                    border += v.at(i, j, k);
+                    b.mean += s;
+                    padding += s < -1500.0;
+                    air += s >= -1100.0 && s <= -900.0;
                     ++count;
                 }
             }
-    border /= double(count);
-    ctx.report_extra()["border_mean"] = border;
-    if (range > 0.0 && std::abs(border) > 0.25 * range) {
-        char text[200];
-        std::snprintf(text, sizeof text, "%s: the volume's border averages %.4g, far from 0: projections will show its box; "
-                      "for CT in HU use --offset 1024", file.c_str(), border);
-        ctx.warn(text);
-    }
+    b.mean /= double(std::max<std::size_t>(1, count));
+    b.below_padding = double(padding) / double(std::max<std::size_t>(1, count));
+    b.air = double(air) / double(std::max<std::size_t>(1, count));
+    return b;
+}
+
+bool far_from_zero(const BorderStats& b) { return b.range > 0.0 && std::abs(b.mean) > 0.25 * b.range; }
+
+std::string number(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.4g", v);
+    return text;
+}
+
+}  // namespace
+
+// Projections treat everything outside the volume as 0; a border far from 0 (CT air at -1024 HU)
+// projects as a bright box and aliases in Fourier views.
+void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& opt, const std::string& file) {
+    const BorderStats as_read = border_stats(v);
+    if (opt.clamp_below)
+        for (float& s : v.samples) s = std::max(s, float(*opt.clamp_below));
+    if (opt.offset != 0.0)
+        for (float& s : v.samples) s = float(double(s) + opt.offset);
+    const BorderStats now = border_stats(v);
+    ctx.report_extra()["border_mean"] = now.mean;
+    // Padding at -3024 shows as a box even when the border's mean is not far from 0 (the scan circle's air
+    // and the padding average out): it is judged on its own.
+    const bool padding = !opt.clamp_below && as_read.below_padding > 0.05;
+    if (!padding && !far_from_zero(now)) return;
+    const std::string lead = file + ": the volume's border averages " + number(now.mean) +
+                             (padding ? "" : ", far from 0") + ": projections will show its box; ";
+    if (padding)
+        ctx.warn(lead + number(100.0 * as_read.below_padding) + " % of it lies below -1500 (a CT's padding outside its scan "
+                 "circle, e.g. -3024): --clamp-below -1024 makes that air" + (opt.offset == 1024.0 ? "" : ", and --offset 1024 makes air 0"));
+    else if (opt.offset != 0.0 && !far_from_zero(as_read))
+        ctx.warn(lead + "it averages " + number(as_read.mean) + " without --offset " + number(opt.offset) + ": drop the offset");
+    else if (opt.offset == 0.0 && as_read.air > 0.25)
+        ctx.warn(lead + number(100.0 * as_read.air) + " % of it is CT air in HU (about -1024): use --offset 1024");
+    else
+        ctx.warn(lead + "it holds signal, not background (MR, or a field of view that cuts through the body): --offset " +
+                 number(opt.offset - now.mean) + " removes its mean, not its edges");
 }
 
 namespace {

@@ -27,6 +27,7 @@ struct ProjectionOptions {
     std::string premultiply = "auto";
     bool keep_outside = false;
     double offset = 0.0;
+    std::optional<double> clamp_below;  // applied before the offset
     std::string spectrum_cache;
     std::string spectrum_encoding = "float";
 };
@@ -45,7 +46,9 @@ ViewRequest view_request(const ProjectionOptions& options);
 Detector view_detector(const Geometry& g, const ViewRequest& view, const Vec3& direction, std::optional<Vec3> up,
                        const ProjectionOptions& options);
 
-// Applies --offset and warns when the volume's border is far from 0.
+// Applies --clamp-below, then --offset, and warns when the volume's border is then far from 0, with advice
+// that fits the data: a CT in HU, a CT's padding outside its scan circle, an offset that made it so, or a
+// border that holds signal (MR).
 void prepare_volume(ToolContext& ctx, Volume& v, const ProjectionOptions& options, const std::string& file);
 
 // The index axes to premultiply for these views: --premultiply on: all; off: none; auto: those
