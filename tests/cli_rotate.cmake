@@ -40,6 +40,20 @@ add_test(NAME "rotate: an oblique rotation with scaling matches the analytically
           ${BIN} ${FOVEA_TEST_DATA} ${RWORK}/values)
 set_tests_properties("rotate: an oblique rotation with scaling matches the analytically moved object (freq within its bound)"
   PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
+# --fill defaults to the input's background (issue 22 item 4): the median of its border, CT air for the head CT
+# (not a frame of 0 HU), in the report; a constant volume rotated stays constant; --fill VALUE still rules.
+add_test(NAME "rotate: the default fill is the input's border median, in the report"
+  COMMAND ${ROT} ${FOVEA_TEST_DATA}/ct_head_promed0051.nrrd -o ${RWORK}/head-rotated.nrrd --rotate 0,0,10 --method linear --report - --quiet)
+set_tests_properties("rotate: the default fill is the input's border median, in the report" PROPERTIES LABELS "cli;realdata"
+  PASS_REGULAR_EXPRESSION "\"fill\": {\n *\"from\": \"the input's border \\(median\\)\",\n *\"value\": -998.0")
+file(WRITE ${RWORK}/constant.nrrd "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 4 4\nencoding: ascii\n\n100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100 100\n")
+add_test(NAME "rotate: a constant volume rotated by default is constant; --fill 0 frames it"
+  COMMAND sh -c "set -e; \"${ROT}\" \"${RWORK}/constant.nrrd\" -o \"${RWORK}/constant-rotated.nrrd\" --rotate 0,0,45 --method linear; \
+\"${BIN}/fovea-volume-info\" \"${RWORK}/constant-rotated.nrrd\" | grep -q '^range: *100 .. 100$'; \
+\"${ROT}\" \"${RWORK}/constant.nrrd\" -o \"${RWORK}/constant-framed.nrrd\" --rotate 0,0,45 --method linear --fill 0; \
+\"${BIN}/fovea-volume-info\" \"${RWORK}/constant-framed.nrrd\" | grep -q '^range: *0 .. 100$'; echo checked")
+set_tests_properties("rotate: a constant volume rotated by default is constant; --fill 0 frames it" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "checked")
 # The report names the file's transform type (and the run succeeds: the exit status is not hidden by a regex).
 add_test(NAME "rotate: the report names the transform file's type"
   COMMAND sh -c "set -e; report=$(\"${ROT}\" \"${WORK}/input.nrrd\" -o \"${RWORK}/euler.nrrd\" --transform \"${RWORK}/euler.tfm\" --report -); \

@@ -4,6 +4,7 @@
 #include "tools/label_map.hpp"
 #include "tools/spectrum_model_choice.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -88,7 +89,10 @@ void add_rotate_scaled_params(cli::ParamTable& params, RotateScaledOptions& opt)
     params.add("invert", opt.invert, "Apply the inverse of the transform (or of the motion)");
     params.add("reference", opt.reference, "Resample onto this volume's grid (the fixed image of a registration)").named("REF");
     params.add("spacing", opt.spacing, "Output spacing in mm without --reference [default: the input's]").list_of({1, 3}).named("S|SX,SY,SZ");
-    params.add("fill", opt.fill, "Value of output samples outside the input").named("VALUE");
+    params.add("fill", opt.fill,
+               "Value of output samples outside the input [default: the input's background, the median of its border "
+               "samples (CT air, not a frame of 0 HU; 0 for most MR)]")
+        .named("VALUE");
     params.add("method", opt.method,
                "auto: freq's beam shears with the spectrum-matched filter on each magnified axis' first pass "
                "(resample-iso's auto); freq: beam shears exact in the frequency domain; or a spatial kernel (bspline3 prefiltered)")
@@ -168,7 +172,7 @@ AffineTransform checked_transform(const RotateScaledOptions& opt, const Geometry
 // --labels: each label's signed distance resampled by the same shears or kernel; samples outside the input
 // (every distance there is the fill marker) get --fill.
 Volume rotate_scaled_labels(ToolContext& ctx, const RotateScaledOptions& opt, const Volume& input, const Geometry& grid,
-                            const AffineTransform& t, const std::string& culprit, std::string* label_type) {
+                            const AffineTransform& t, const std::string& culprit, std::string* label_type, float fill) {
     if (opt.method == "auto" && opt.slice_thickness != "auto") ctx.warn("--slice-thickness does not apply to --labels");
     const std::string method = opt.method == "auto" ? label_map_default_method : opt.method;
     AffineResampleOptions ro;
@@ -193,13 +197,31 @@ Volume rotate_scaled_labels(ToolContext& ctx, const RotateScaledOptions& opt, co
         method);
     std::size_t filled = 0;
     for (std::size_t i = 0; i < outside.size(); ++i)
-        if (outside[i]) result.volume.samples[i] = float(opt.fill), ++filled;
+        if (outside[i]) result.volume.samples[i] = fill, ++filled;
     if (filled == outside.size()) ctx.warn("no output sample lies inside the input: the output is all --fill");
     result.volume.metadata["fovea_rotate_method"] = "labels:" + method;
     ctx.report_extra()["method"] = "labels:" + method;
     ctx.report_extra()["inside_fraction"] = 1.0 - double(filled) / double(std::max<std::size_t>(1, outside.size()));
     if (label_type) *label_type = result.type;
     return std::move(result.volume);
+}
+
+// The input's background: the median of the samples on its faces (robust to the object touching a face).
+double border_median(const Volume& v) {
+    const Index3& n = v.size();
+    std::vector<float> border;
+    border.reserve(2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2]));
+    for (std::size_t k = 0; k < n[2]; ++k)
+        for (std::size_t j = 0; j < n[1]; ++j)
+            for (std::size_t i = 0; i < n[0]; ++i)
+                if (i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2]) {
+                    border.push_back(v.at(i, j, k));
+                } else if (i == 1 && n[0] > 2) {
+                    i = n[0] - 2;  // skip the interior of this row
+                }
+    const auto middle = border.begin() + std::ptrdiff_t(border.size() / 2);
+    std::nth_element(border.begin(), middle, border.end());
+    return *middle;
 }
 
 }  // namespace
@@ -213,10 +235,12 @@ Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, Volume in
                                        {"offset", t.offset}};
     const Geometry grid = rotate_scaled_grid(opt, input.geometry, t, &ctx);
 
+    const float fill = float(opt.fill ? *opt.fill : border_median(input));
+    ctx.report_extra()["fill"] = {{"value", fill}, {"from", opt.fill ? "--fill" : "the input's border (median)"}};
     AffineResampleOptions ro;
     ro.method = parse_affine_method(opt.method == "auto" ? "freq" : opt.method);
-    ro.fill = float(opt.fill);
-    if (opt.labels) return rotate_scaled_labels(ctx, opt, input, grid, t, culprit, label_type);
+    ro.fill = fill;
+    if (opt.labels) return rotate_scaled_labels(ctx, opt, input, grid, t, culprit, label_type, fill);
     if (opt.method != "auto" && opt.slice_thickness != "auto") ctx.warn("--slice-thickness applies to --method auto only");
     if (opt.method == "auto") {
         auto stage = ctx.stage("analyse");

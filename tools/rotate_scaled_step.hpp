@@ -28,7 +28,7 @@ struct RotateScaledOptions {
     bool invert = false;
     std::string reference;  // output grid of this volume
     std::vector<double> spacing;
-    double fill = 0.0;
+    std::optional<double> fill;  // default: the input's background, the median of its border samples
     std::string method = "auto";
     bool labels = false;
     std::string slice_thickness = "auto";
