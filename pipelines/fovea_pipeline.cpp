@@ -180,9 +180,18 @@ int main(int argc, char** argv) {
                 throw UsageError("--only: input " + std::to_string(only) + " of " + std::to_string(spec.inputs.size()));
             spec.inputs = {spec.inputs[std::size_t(only)]};
         }
+        const double budget = max_memory.empty() ? physical_memory_bytes() : parse_memory_size(max_memory, "--max-memory");
         if (dry_run) {
-            write_json("-", resolved_plan(spec));
-            return 0;
+            // Refuses what a run would refuse, with the same line and exit status.
+            const json plan = resolved_plan(spec, budget);
+            write_json("-", plan);
+            bool refused = false;
+            for (const json& input : plan["inputs"])
+                if (input.contains("error")) {
+                    if (!quiet) std::cerr << "fovea-pipeline: failed " << input["input"].get<std::string>() << ": " << input["error"].get<std::string>() << "\n";
+                    refused = true;
+                }
+            return refused ? 1 : 0;
         }
         if (!report.empty() && report != "-") files::check_output_path(report, protected_paths(spec));
         prepare_outputs(spec);
@@ -196,7 +205,7 @@ int main(int argc, char** argv) {
         BatchSettings batch;
         batch.jobs = jobs;
         batch.threads = threads;
-        batch.max_memory = max_memory.empty() ? physical_memory_bytes() : parse_memory_size(max_memory, "--max-memory");
+        batch.max_memory = budget;
         batch.run = {threads, quiet, plan, force};
         batch.executable = self_executable(argv[0]);
         batch.sets = spec_args.sets;

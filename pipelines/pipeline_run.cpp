@@ -237,13 +237,24 @@ json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& s
     return result;
 }
 
-json resolved_plan(const PipelineSpec& spec) {
-    json plan{{"pipeline", spec.name}, {"spec", spec.file}, {"spec_hash", spec.hash}, {"output_dir", spec.output_dir}, {"inputs", json::array()}};
+namespace {
+std::string over_budget(double estimate, double budget) {
+    return "estimated peak memory " + mib_text(estimate) + " exceeds --max-memory " + mib_text(budget);
+}
+}  // namespace
+
+json resolved_plan(const PipelineSpec& spec, double max_memory) {
+    json plan{{"pipeline", spec.name}, {"spec", spec.file}, {"spec_hash", spec.hash}, {"output_dir", spec.output_dir},
+              {"max_memory_mib", std::round(max_memory / (1024.0 * 1024.0))}, {"inputs", json::array()}};
+    // As run_batch estimates: each worker also holds what this process holds before any data (the libraries).
+    const double baseline = resident_memory_bytes();
     for (const auto& input : spec.inputs) {
         json entry{{"input", input.label}, {"stem", input.stem}, {"steps", json::array()}, {"outputs", json::array()}};
         if (!input.path.empty()) entry["path"] = input.path;
         else entry["phantom"] = bind_phantom(input, "inputs")->params().values_json();
-        entry["memory_estimate_mib"] = std::round(estimate_memory(spec, input) / (1024.0 * 1024.0));
+        const double estimate = baseline + estimate_memory(spec, input);
+        entry["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));  // as mib_text
+        if (estimate > max_memory) entry["error"] = over_budget(estimate, max_memory);
         const auto bound = bind_steps(spec, input);
         for (std::size_t i = 0; i < bound.size(); ++i) {
             const StepSpec& s = spec.steps[i];
@@ -333,7 +344,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
             results[i] = {{"input", spec.inputs[i].label},
                           {"status", "failed"},
                           {"outputs", json::array()},
-                          {"error", "estimated peak memory " + mib_text(estimate[i]) + " exceeds --max-memory " + mib_text(settings.max_memory)}};
+                          {"error", over_budget(estimate[i], settings.max_memory)}};
             runnable[i] = false;
         } else {
             largest = std::max(largest, estimate[i]);
@@ -354,7 +365,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                 continue;
             }
             results[i] = run_input(spec, i, run);
-            results[i]["memory_estimate_mib"] = std::round(estimate[i] / (1024.0 * 1024.0));
+            results[i]["memory_estimate_mib"] = std::ceil(estimate[i] / (1024.0 * 1024.0));
             announce(results[i], settings.run.quiet);
         }
     } else {
@@ -389,7 +400,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                                                  : "worker exited with status " + std::to_string(WEXITSTATUS(status)) + " without a report";
                 r["seconds"] = seconds_since(w.start);
             }
-            r["memory_estimate_mib"] = std::round(w.memory / (1024.0 * 1024.0));
+            r["memory_estimate_mib"] = std::ceil(w.memory / (1024.0 * 1024.0));
             announce(r, settings.run.quiet);
             results[w.index] = r;
             in_use -= w.memory;

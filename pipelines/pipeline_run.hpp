@@ -31,8 +31,10 @@ double estimate_memory(const PipelineSpec& spec, const InputSource& input);
 // Where a finished input records its spec hash and outputs (for resuming).
 std::string manifest_path(const PipelineSpec& spec, const InputSource& input);
 
-// The resolved plan --dry-run prints: every input, every step with its final parameters, every output.
-nlohmann::json resolved_plan(const PipelineSpec& spec);
+// The resolved plan --dry-run prints: every input, every step with its final parameters, every output, and the
+// memory estimate a run uses (what this process holds plus the chain's peak); an input over `max_memory` gets
+// the "error" a run would refuse it with.
+nlohmann::json resolved_plan(const PipelineSpec& spec, double max_memory);
 
 struct BatchSettings {
     int jobs = 1;

@@ -55,6 +55,11 @@ foreach(spec slice-interpolation xray-preview registration-resampling)
             ${WORK}/pipeline-equals-${spec} ${PIPELINES} ${FOVEA_TEST_DATA})
   set_tests_properties("pipeline: ${spec} equals its tools run one by one" PROPERTIES LABELS "cli;realdata")
 endforeach()
+# --dry-run estimates memory as a run does and refuses the same way (issue 22 item 5).
+add_test(NAME "pipeline: --dry-run refuses an input over --max-memory as the run does"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_dry_run_memory.sh ${BIN} ${WORK}/pipeline-dry-run-memory)
+set_tests_properties("pipeline: --dry-run refuses an input over --max-memory as the run does" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "dry run and run both refuse at")
 # Counts agree with their nouns (issue 22 item 6): one output is "1 output".
 add_test(NAME "pipeline: the progress line says 1 output"
   COMMAND ${BIN}/fovea-pipeline run slice-interpolation --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd
