@@ -35,6 +35,31 @@ add_test(NAME "gradient-shade: --gradient-out values per mm against analytic gra
 set_tests_properties("gradient-shade: --gradient-out values per mm against analytic gradients (cosines, ramps, other grids)"
   PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
 
+# Vector volumes (issue 22 item 2): volume-info and volume-convert read gradient-shade's --gradient-out; convert keeps
+# them as vectors in another format or takes one component or the length; the other tools refuse them with how to.
+add_test(NAME "cli fixture: a gradient vector volume"
+  COMMAND ${BIN}/gradient-shade ${WORK}/ml20.nrrd --gradient-out ${WORK}/ml20-grad.nrrd --magnitude-out ${WORK}/ml20-mag.nrrd --quiet)
+set_tests_properties("cli fixture: a gradient vector volume" PROPERTIES FIXTURES_REQUIRED ml20 FIXTURES_SETUP ml20grad LABELS cli)
+add_test(NAME "volume-info and volume-convert read vector volumes; --component takes one or the length"
+  COMMAND sh -c "set -e; W=\"${WORK}\"; B=\"${BIN}\"; \
+\"$B/fovea-volume-info\" \"$W/ml20-grad.nrrd\" | grep -q '^pixel type: *float x 3 (a vector per voxel)$'; \
+\"$B/fovea-volume-convert\" \"$W/ml20-grad.nrrd\" -o \"$W/ml20-grad.mha\"; \
+\"$B/fovea-volume-info\" \"$W/ml20-grad.mha\" | grep -q '^pixel type: *float x 3'; \
+for c in 0 1 2; do \"$B/fovea-volume-convert\" \"$W/ml20-grad.nrrd\" -o \"$W/c$c-nrrd.nrrd\" --component $c; \
+  \"$B/fovea-volume-convert\" \"$W/ml20-grad.mha\" -o \"$W/c$c-mha.nrrd\" --component $c; \
+  \"$B/fovea-volume-compare\" \"$W/c$c-nrrd.nrrd\" \"$W/c$c-mha.nrrd\" --rtol 0 --atol 0 --ignore-metadata > /dev/null; done; \
+! \"$B/fovea-volume-compare\" \"$W/c0-nrrd.nrrd\" \"$W/c1-nrrd.nrrd\" --ignore-metadata > /dev/null; \
+\"$B/fovea-volume-convert\" \"$W/ml20-grad.nrrd\" -o \"$W/length.nrrd\" --component magnitude; \
+\"$B/fovea-volume-compare\" \"$W/length.nrrd\" \"$W/ml20-mag.nrrd\" --rtol 1e-6 --atol 1e-6 --ignore-metadata > /dev/null; echo checked")
+set_tests_properties("volume-info and volume-convert read vector volumes; --component takes one or the length" PROPERTIES
+  FIXTURES_REQUIRED ml20grad LABELS cli PASS_REGULAR_EXPRESSION "checked")
+fovea_expect_failure(vector-volume-into-fvr-project 1
+  "ml20-grad.nrrd: a volume of 3-component vectors \\(such as gradient-shade's --gradient-out\\), not scalars: fovea-volume-convert .*ml20-grad.nrrd -o OUT --component 0\\|1\\|2\\|magnitude takes one component or the vectors' length$"
+  INPUT ${WORK}/ml20-grad.nrrd OUTPUT ${OUT} COMMAND fvr-project ${WORK}/ml20-grad.nrrd -o ${OUT})
+set_tests_properties("bad input: vector-volume-into-fvr-project" PROPERTIES FIXTURES_REQUIRED "cli_input;ml20grad")
+fovea_expect_failure(component-of-scalars 1 "input.nrrd: --component: the volume holds scalars, not vectors$"
+  INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${WORK}/input.nrrd -o ${OUT} --component 1)
+
 # Bad input and usage.
 fovea_expect_failure(gradient-no-output 2 "give at least one output: -o, --gradient-out, --magnitude-out or --response-out$"
   INPUT ${WORK}/input.nrrd COMMAND gradient-shade ${WORK}/input.nrrd)

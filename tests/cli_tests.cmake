@@ -207,8 +207,11 @@ fovea_expect_failure(zero-size-axis-mha 1 "zero-axis.mha: bad geometry: axis 1 h
   INPUT ${BAD}/zero-axis.mha OUTPUT ${OUT} COMMAND fovea-volume-info ${BAD}/zero-axis.mha)
 fovea_expect_failure(complex-pixels 1 "complex.nrrd: unsupported pixel type complex"
   INPUT ${BAD}/complex.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/complex.nrrd -o ${OUT})
-fovea_expect_failure(vector-pixels 1 "vector.mha: unsupported pixel type vector with 3 components"
-  INPUT ${BAD}/vector.mha OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/vector.mha -o ${OUT})
+fovea_expect_failure(vector-pixels 1 "vector.mha: a volume of 3-component vectors .*--component 0\\|1\\|2\\|magnitude"
+  INPUT ${BAD}/vector.mha OUTPUT ${OUT} COMMAND resample-iso ${BAD}/vector.mha -o ${OUT} --spacing 1)
+file(WRITE ${BAD}/four-channels.mha "ObjectType = Image\nNDims = 3\nDimSize = 2 2 2\nElementNumberOfChannels = 4\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n01234567890123456789012345678901")
+fovea_expect_failure(four-channel-pixels 1 "four-channels.mha: unsupported pixel type vector with 4 components \\(fovea reads scalar volumes and 3-component vectors\\)$"
+  INPUT ${BAD}/four-channels.mha OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/four-channels.mha -o ${OUT})
 fovea_expect_failure(output-equals-input 1 "input.nrrd: output is the same file as input .*refusing to overwrite an input$"
   INPUT ${WORK}/input.nrrd OUTPUT ${WORK}/input.nrrd COMMAND fovea-volume-convert ${WORK}/input.nrrd -o ${WORK}/input.nrrd)
 fovea_expect_failure(output-equals-input-other-spelling 1 "output is the same file as input"

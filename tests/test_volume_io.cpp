@@ -185,7 +185,10 @@ TEST_CASE("unsupported and broken files fail with InputError naming the file", "
          "unsupported pixel type complex"},
         {write("vector.mha", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementNumberOfChannels = 3\n"
                              "ElementType = MET_FLOAT\nElementDataFile = LOCAL\n"),
-         "unsupported pixel type vector"},
+         "a volume of 3-component vectors"},
+        {write("rgba.mha", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementNumberOfChannels = 4\n"
+                           "ElementType = MET_FLOAT\nElementDataFile = LOCAL\n"),
+         "unsupported pixel type vector with 4 components"},
         {write("nodata.mhd", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_FLOAT\nElementDataFile = gone.raw\n"),
          "is missing"},
     };

@@ -1,14 +1,18 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // volume-info: what a volume file holds (like c3d -info, unu head, mrinfo).
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
 #include <iostream>
 #include <optional>
 #include <sstream>
 
+#include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
 #include "tools/common/tool.hpp"
+#include "tools/volume_io/vector_volume_io.hpp"
 #include "tools/volume_io/volume_io.hpp"
 
 namespace {
@@ -51,8 +55,27 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     std::optional<ValueRange> range;
     {
         auto stage = ctx.stage("read");
+        const bool file = !files::is_stdio(opt.input);
+        if (opt.header_only || file) info = io::read_volume_info(opt.input, file);
         if (opt.header_only) {
-            info = io::read_volume_info(opt.input);
+        } else if (info.components == 3) {
+            const double budget = opt.max_memory.empty() ? physical_memory_bytes() : parse_memory_size(opt.max_memory, "--max-memory");
+            if (3.0 * double(info.geometry.voxel_count()) * sizeof(float) > budget)
+                throw InputError(opt.input, "the header declares " + mib_text(3.0 * double(info.geometry.voxel_count()) * sizeof(float)) +
+                                                " of vectors (as float), more than --max-memory " + mib_text(budget));
+            const io::VectorVolume vectors = io::read_vector_volume(opt.input);
+            ValueRange r;
+            r.min = std::numeric_limits<float>::infinity();
+            r.max = -r.min;
+            for (float c : vectors.components) {
+                if (!std::isfinite(c)) {
+                    ++r.non_finite;
+                    continue;
+                }
+                r.min = std::min(r.min, c);
+                r.max = std::max(r.max, c);
+            }
+            range = r;
         } else {
             const double budget = opt.max_memory.empty() ? 0.0 : parse_memory_size(opt.max_memory, "--max-memory");
             io::LoadedVolume loaded = io::read_volume(opt.input, budget);
@@ -69,6 +92,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
         j["format"] = info.format;
         j["dimension"] = info.dimension;
         j["pixel_type"] = io::pixel_type_name(info.pixel_type);
+        j["components"] = info.components;
         if (!info.geometry_source.empty()) j["geometry_source"] = info.geometry_source;
         j["metadata"] = info.metadata;
         if (range) j["range"] = {{"min", range->min}, {"max", range->max}, {"non_finite", range->non_finite}};
@@ -77,7 +101,8 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     }
     std::cout << "file:        " << opt.input << "\n"
               << "format:      " << info.format << " (" << info.dimension << "-D)\n"
-              << "pixel type:  " << io::pixel_type_name(info.pixel_type) << "\n"
+              << "pixel type:  " << io::pixel_type_name(info.pixel_type)
+              << (info.components > 1 ? " x " + std::to_string(info.components) + " (a vector per voxel)" : std::string()) << "\n"
               << "size:        " << g.size[0] << " " << g.size[1] << " " << g.size[2] << "\n"
               << "spacing:     " << triple(g.spacing) << "\n"
               << "origin:      " << triple(g.origin) << "\n"
@@ -86,7 +111,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     if (!info.geometry_source.empty())
         std::cout << "grid from:   " << info.geometry_source << (info.format == "NIfTI" ? " (NIfTI, turned into LPS)" : "") << "\n";
     if (range) {
-        std::cout << "range:       " << range->min << " .. " << range->max;
+        std::cout << "range:       " << range->min << " .. " << range->max << (info.components > 1 ? " (over all components)" : "");
         if (range->non_finite) std::cout << "  (" << range->non_finite << " NaN/Inf samples)";
         std::cout << "\n";
     }

@@ -50,11 +50,11 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "--like and --spacing on the same grid differ: ${said}")
 endif()
 
-# The gradient file is a 3-component vector volume: ITK's reader (behind volume-info) sees it so.
+# The gradient file is a 3-component vector volume, as volume-info reads it.
 run(--gradient-out ${WORK}/gs-grad.nrrd)
-execute_process(COMMAND ${INFO} ${WORK}/gs-grad.nrrd ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT err MATCHES "vector with 3 components")
-  message(FATAL_ERROR "gs-grad.nrrd is not a 3-component vector volume: ${err}")
+execute_process(COMMAND ${INFO} ${WORK}/gs-grad.nrrd OUTPUT_VARIABLE said ERROR_VARIABLE err RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0 OR NOT said MATCHES "pixel type: +float x 3 \\(a vector per voxel\\)")
+  message(FATAL_ERROR "gs-grad.nrrd is not a 3-component vector volume: ${said}${err}")
 endif()
 
 # The response table: a header naming every estimator and 257 rows from omega = 0 to 2 pi.

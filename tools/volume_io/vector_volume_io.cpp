@@ -42,7 +42,10 @@ void write_vector_volume(const VectorVolume& v, const std::string& path, const W
 }
 
 VectorVolume read_vector_volume(const std::string& path) {
-    files::check_input_file(path);
+    if (files::is_stdio(path)) throw InputError(path, "vector volumes are read from files only, not stdin");
+    // fovea's header checks first (they refuse what ITK's readers would crash on), then ITK reads the samples.
+    const VolumeFileInfo info = read_volume_info(path, true);
+    if (info.components != int(components)) throw InputError(path, "holds scalars, not 3-component vectors");
     auto reader = itk::ImageFileReader<VectorImage>::New();
     reader->SetFileName(path);
     try {

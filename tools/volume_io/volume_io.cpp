@@ -342,7 +342,7 @@ itk::ImageIOBase::Pointer io_for_name(const std::string& path) {
     return nullptr;
 }
 
-OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
+OpenedIO open_volume(const std::string& shown_name, const std::string& path, bool allow_vectors = false) {
     if (const std::string problem = nrrd_header_problem(path); !problem.empty()) throw InputError(shown_name, "unreadable header: " + problem);
     const std::optional<metaimage::Header> metaimage_header = checked_metaimage_header(shown_name, path);
     const std::optional<CheckedNifti> checked = checked_nifti(shown_name, path);
@@ -371,10 +371,17 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (info.format == "NIfTI" && !nifti_geometry)
         throw InputError(shown_name, "NIfTI header was not checked (not a .nii or .nii.gz name)");
 
-    if (io->GetPixelType() != itk::IOPixelEnum::SCALAR || io->GetNumberOfComponents() != 1)
+    const unsigned components = io->GetNumberOfComponents();
+    const bool vector3 = components == 3 && (io->GetPixelType() == itk::IOPixelEnum::VECTOR ||
+                                             io->GetPixelType() == itk::IOPixelEnum::COVARIANTVECTOR);
+    if (vector3 && !allow_vectors)
+        throw InputError(shown_name, "a volume of 3-component vectors (such as gradient-shade's --gradient-out), not scalars: "
+                                     "fovea-volume-convert " + shown_name + " -o OUT --component 0|1|2|magnitude takes one "
+                                     "component or the vectors' length");
+    if (!vector3 && (io->GetPixelType() != itk::IOPixelEnum::SCALAR || components != 1))
         throw InputError(shown_name, "unsupported pixel type " + itk::ImageIOBase::GetPixelTypeAsString(io->GetPixelType()) +
-                                         " with " + std::to_string(io->GetNumberOfComponents()) +
-                                         " components (only scalar volumes are supported)");
+                                         " with " + std::to_string(components) +
+                                         " components (fovea reads scalar volumes and 3-component vectors)");
     const auto type = pixel_type_of(io->GetComponentType());
     if (!type)
         throw InputError(shown_name, "unsupported component type " +
@@ -405,6 +412,11 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path) {
     if (const std::string problem = geometry_problem(g); !problem.empty())
         throw InputError(shown_name, "bad geometry: " + problem);
     info.metadata = string_entries(io->GetMetaDataDictionary(), info.format == "NIfTI");
+    if (vector3) {
+        // The samples are read by ITK's vector reader (vector_volume_io.hpp), after these header checks.
+        info.components = 3;
+        return opened;
+    }
     if (info.format == "NRRD")
         if (const std::string problem = nrrd_data_problem(path, info); !problem.empty()) throw InputError(shown_name, problem);
     if (info.format == "MetaImage") {
@@ -593,7 +605,7 @@ std::vector<std::string> dicom_series_lines(const std::string& folder) {
     return out;
 }
 
-VolumeFileInfo read_volume_info(const std::string& path) {
+VolumeFileInfo read_volume_info(const std::string& path, bool allow_vectors) {
     if (is_folder(path)) {
         dicom::Series series;
         return dicom_info(path, series);
@@ -601,9 +613,9 @@ VolumeFileInfo read_volume_info(const std::string& path) {
     files::check_input_file(path);
     if (files::is_stdio(path)) {
         files::SpooledStdin spooled(stdin_extension_guess());
-        return open_volume(path, spooled.path().string()).info;
+        return open_volume(path, spooled.path().string(), allow_vectors).info;
     }
-    return open_volume(path, path).info;
+    return open_volume(path, path, allow_vectors).info;
 }
 
 LoadedVolume read_volume(const std::string& path, double max_bytes, int threads) {

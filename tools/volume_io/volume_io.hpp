@@ -25,6 +25,7 @@ struct VolumeFileInfo {
     PixelType pixel_type = PixelType::float32;
     std::string format;  // "NRRD", "MetaImage" or "NIfTI"
     int dimension = 3;   // as stored: 2 or 3
+    int components = 1;  // 3: a vector volume (read_volume_info with vectors allowed, read_vector_volume)
     Metadata metadata;
     std::string geometry_source;        // NIfTI: "sform", "qform" or "pixdim" (nifti_header.hpp)
     std::vector<std::string> warnings;  // about the header, for the tool to pass on
@@ -39,8 +40,9 @@ struct LoadedVolume {
 // the slices' own positions, `format` "DICOM". These lines list a folder's series: "UID  N files  description".
 std::vector<std::string> dicom_series_lines(const std::string& folder);
 
-// Header only: no sample data is read. Throws InputError("FILE: problem").
-VolumeFileInfo read_volume_info(const std::string& path);
+// Header only: no sample data is read. Throws InputError("FILE: problem"), also for a volume of vectors
+// unless allow_vectors (then components is 3), with how to take a scalar from it.
+VolumeFileInfo read_volume_info(const std::string& path, bool allow_vectors = false);
 // Refuses (InputError) a header whose samples, as float, exceed max_bytes (<= 0: this machine's physical
 // memory) before anything is allocated for them.
 // gzip payloads fovea wrote inflate on `threads` threads (payload_reader.hpp).
