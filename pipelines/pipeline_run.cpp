@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "pipelines/pipeline_run.hpp"
 #include "tools/common/counted.hpp"
+#include "tools/image_io/image_writer_plugin.hpp"
 
 #include <signal.h>
 #include <sys/prctl.h>
@@ -129,6 +130,10 @@ double estimate_memory(const PipelineSpec& spec, const InputSource& input) {
             if (slot != spec.steps[i].from_slot && last[slot] > int(i)) others += bytes_of(slot);
         peak = std::max(peak, e.bytes + others);
     }
+    // The image writer, once loaded for a step's image output, stays loaded for the rest of the chain.
+    for (std::size_t i = 0; i < bound.size(); ++i)
+        for (const auto& out : bound[i].step->planned_outputs(bound[i].save_path))
+            if (io::is_image_path(out)) return peak + io::image_writer_resident_bytes;
     return peak;
 }
 

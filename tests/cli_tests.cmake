@@ -336,6 +336,19 @@ fovea_expect_failure(typo-suggests-command 2 "^fovea-pipeline: unknown command '
 fovea_expect_failure(unexpected-arguments 2 "^resample-iso: unexpected arguments 'extra1 extra2' \\(see --help\\)$"
   INPUT ${WORK}/input.nrrd OUTPUT ${OUT} COMMAND resample-iso ${WORK}/input.nrrd -o ${OUT} --spacing 1 extra1 extra2)
 
+# Start-up (issue 22 item 10): tools that can write images load OpenImageIO (about 240 libraries) only when they
+# write one; --version and volume outputs never load it; an image output does.
+foreach(tool fvr-project wavelet-preview gradient-shade fovea-check-image fovea-phantom fovea-pipeline)
+  add_test(NAME "start-up: ${tool} --version does not load OpenImageIO"
+    COMMAND sh -c "LD_DEBUG=libs \"${BIN}/${tool}\" --version 2>&1")
+  set_tests_properties("start-up: ${tool} --version does not load OpenImageIO" PROPERTIES LABELS cli
+    FAIL_REGULAR_EXPRESSION "libOpenImageIO" PASS_REGULAR_EXPRESSION "\\(fovea\\)")
+endforeach()
+add_test(NAME "start-up: an image output loads the image writer"
+  COMMAND sh -c "LD_DEBUG=libs \"${BIN}/fovea-phantom\" head --size 8 --project -o \"${WORK}/startup.png\" 2>&1")
+set_tests_properties("start-up: an image output loads the image writer" PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "calling init: [^\n]*libfovea_image_writer.so")
+
 # --- Pipes: '-' reads stdin and writes stdout as NRRD ---
 foreach(volume mr_epi_oblique_aniso_vox.mha mr_brain_pd_oblique_series.nrrd)
   add_test(NAME "pipe: volume-convert - -o - keeps ${volume}"

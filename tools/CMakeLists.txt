@@ -14,7 +14,7 @@ target_link_libraries(fovea_cli PUBLIC fovea_resample nlohmann_json::nlohmann_js
 add_dependencies(fovea_cli fovea_version)
 
 # ITK and OpenImageIO each live in their own folder (ITK_USE_FILE applies to a
-# whole directory; OIIO costs 0.28 s per process start, so only image writers link it).
+# whole directory); OpenImageIO only in a plugin loaded when an image is written (image_io/).
 add_subdirectory(volume_io)
 add_subdirectory(image_io)
 

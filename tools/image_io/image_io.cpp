@@ -1,17 +1,45 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "tools/image_io/image_io.hpp"
 
-#include <OpenImageIO/imageio.h>
+#include <dlfcn.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <mutex>
 
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
+#include "tools/image_io/image_writer_plugin.hpp"
 
 namespace fovea::io {
 namespace {
+
+using ImageWriter = const char* (*)(const char*, int, int, int, const void*);
+
+// The plugin beside the tools: <bin>/../lib/fovea/ in the build tree and in an installation (tests run from
+// <build>/tests, at the same depth). Loaded once, on the first image written.
+ImageWriter image_writer(const std::string& output) {
+    static std::once_flag once;
+    static ImageWriter writer = nullptr;
+    static std::string problem;
+    std::call_once(once, [] {
+        std::error_code ec;
+        const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+        const std::filesystem::path plugin = self.parent_path().parent_path() / "lib" / "fovea" / FOVEA_IMAGE_WRITER_FILE;
+        void* handle = dlopen(plugin.c_str(), RTLD_NOW | RTLD_LOCAL);
+        if (!handle) {
+            const char* why = dlerror();
+            problem = "cannot load fovea's image writer " + plugin.string() + (why ? std::string(": ") + why : std::string());
+            return;
+        }
+        writer = reinterpret_cast<ImageWriter>(dlsym(handle, FOVEA_IMAGE_WRITER_SYMBOL));
+        if (!writer) problem = plugin.string() + " has no " FOVEA_IMAGE_WRITER_SYMBOL;
+    });
+    if (!writer) throw InputError(output, problem);
+    return writer;
+}
 
 double percentile(std::vector<float>& values, double p) {
     const std::size_t k = std::min(values.size() - 1, std::size_t(p / 100.0 * double(values.size() - 1) + 0.5));
@@ -40,11 +68,6 @@ void add_image_output_params(cli::ParamTable& table, ImageOutputOptions& options
         .named("LEVEL,WIDTH");
     table.add("invert", options.invert, "Invert the display window (dense = dark)");
     table.add("bits", options.bits, "Bits per sample of PNG and TIFF outputs (8 or 16)").at_least(8).at_most(16);
-}
-
-bool is_image_path(const std::string& path) {
-    const std::string ext = files::extension_of(path);
-    return ext == ".png" || ext == ".tif" || ext == ".tiff" || ext == ".exr";
 }
 
 DisplayWindow choose_window(const Volume& image, const ImageOutputOptions& options) {
@@ -79,27 +102,19 @@ DisplayWindow write_image(const Volume& image, const std::string& path, const Im
 
     files::PendingOutput pending(path, ext);
     const std::string target = pending.write_path().string();
-    auto out = OIIO::ImageOutput::create(target);
-    if (!out) throw InputError(path, "OpenImageIO cannot write this format: " + OIIO::geterror());
-    const bool exr = ext == ".exr";
-    const OIIO::TypeDesc type = exr ? OIIO::TypeDesc::FLOAT : options.bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
-    OIIO::ImageSpec spec{int(size[0]), int(size[1]), 1, type};
-    spec.attribute("Software", "fovea");
-    bool ok = out->open(target, spec);
-    if (ok) {
-        if (exr) {
-            const auto pixels = quantise<float>(image, w, options.invert, 1.0);
-            ok = out->write_image(type, pixels.data());
-        } else if (options.bits == 16) {
-            const auto pixels = quantise<std::uint16_t>(image, w, options.invert, 65535.0);
-            ok = out->write_image(type, pixels.data());
-        } else {
-            const auto pixels = quantise<std::uint8_t>(image, w, options.invert, 255.0);
-            ok = out->write_image(type, pixels.data());
-        }
+    const int width = int(size[0]), height = int(size[1]);
+    const char* error = nullptr;
+    if (ext == ".exr") {
+        const auto pixels = quantise<float>(image, w, options.invert, 1.0);
+        error = image_writer(path)(target.c_str(), width, height, 32, pixels.data());
+    } else if (options.bits == 16) {
+        const auto pixels = quantise<std::uint16_t>(image, w, options.invert, 65535.0);
+        error = image_writer(path)(target.c_str(), width, height, 16, pixels.data());
+    } else {
+        const auto pixels = quantise<std::uint8_t>(image, w, options.invert, 255.0);
+        error = image_writer(path)(target.c_str(), width, height, 8, pixels.data());
     }
-    if (ok) ok = out->close();
-    if (!ok) throw InputError(path, "image write failed: " + out->geterror());
+    if (error) throw InputError(path, error);
     pending.commit();
     return w;
 }

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "tools/image_io/image_writer_plugin.hpp"
+
 #include "libresample/volume.hpp"
 #include "tools/common/params.hpp"
 
@@ -20,7 +22,6 @@ struct ImageOutputOptions {
 // Declares --window, --invert and --bits into a tool's parameter table.
 void add_image_output_params(cli::ParamTable& table, ImageOutputOptions& options);
 
-bool is_image_path(const std::string& path);  // .png .tif .tiff .exr
 
 struct DisplayWindow {
     double low = 0.0, high = 1.0;  // intensities mapped to black and white

@@ -8,6 +8,7 @@
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
+#include "tools/image_io/image_writer_plugin.hpp"
 #include "tools/volume_io/volume_outputs.hpp"
 
 namespace fovea {
@@ -32,7 +33,12 @@ void refuse_over_budget(ToolContext& ctx, const Step& step, const std::string& i
     if (!step.generates_volume() && files::is_stdio(input)) return;
     const double budget = max_memory.empty() ? physical_memory_bytes() : parse_memory_size(max_memory, "--max-memory");
     const Geometry header = step.generates_volume() ? Geometry{} : io::read_volume_info(input).geometry;
-    const double estimate = resident_memory_bytes() + step.estimate(header).bytes;
+    double estimate = resident_memory_bytes() + step.estimate(header).bytes;
+    for (const std::string& out : step.planned_outputs(path_with_role(step.params(), cli::ParamRole::output)))
+        if (io::is_image_path(out)) {
+            estimate += io::image_writer_resident_bytes;  // the image writer, loaded for the first image
+            break;
+        }
     ctx.report_extra()["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));
     if (estimate > budget)
         throw InputError((input.empty() ? std::string() : input + ": ") + "estimated peak memory " + mib_text(estimate) +
