@@ -232,6 +232,8 @@ fovea_expect_failure(nan-input-check-image 1 "${NAN_REFUSED}"
   INPUT ${BAD}/nan.nrrd OUTPUT ${OUT} COMMAND fovea-check-image ${BAD}/nan.nrrd --reference ${BAD}/nan.nrrd -o ${OUT})
 # volume-convert and check-image have the shared options too (issue 22 item 7): --nan (a converter keeps NaN/Inf by
 # default), --max-memory from the header before any data is read, --reference marked required in --help.
+fovea_expect_failure(nan-input-volume-info 1 "${NAN_REFUSED}"
+  INPUT ${BAD}/nan.nrrd COMMAND fovea-volume-info ${BAD}/nan.nrrd --nan error)
 fovea_expect_failure(nan-input-volume-convert 1 "${NAN_REFUSED}"
   INPUT ${BAD}/nan.nrrd OUTPUT ${OUT} COMMAND fovea-volume-convert ${BAD}/nan.nrrd -o ${OUT} --nan error)
 add_test(NAME "volume-convert keeps NaN/Inf by default and replaces them with --nan zero"

@@ -11,6 +11,7 @@
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
+#include "tools/common/nan_policy.hpp"
 #include "tools/common/tool.hpp"
 #include "tools/volume_io/vector_volume_io.hpp"
 #include "tools/volume_io/volume_io.hpp"
@@ -22,6 +23,7 @@ struct Options {
     bool json = false;
     bool header_only = false;
     std::string max_memory;
+    std::string nan = "propagate";  // counted in the range line; error refuses, zero counts them as 0
 };
 
 std::string triple(const fovea::Vec3& v) {
@@ -79,6 +81,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
         } else {
             const double budget = opt.max_memory.empty() ? 0.0 : parse_memory_size(opt.max_memory, "--max-memory");
             io::LoadedVolume loaded = io::read_volume(opt.input, budget);
+            apply_nan_policy(ctx, loaded.volume, opt.input, opt.nan);
             info = loaded.info;
             range = value_range(loaded.volume);
         }
@@ -129,6 +132,7 @@ int main(int argc, char** argv) {
     params.add("header-only", opt.header_only, "Read the header only (no value range)");
     params.add("max-memory", opt.max_memory, "Refuse a volume whose samples (as float) exceed this [default: physical memory]")
         .named("SIZE");
+    fovea::add_nan_param(params, opt.nan);
     const fovea::ToolInfo info{"fovea-volume-info", "Print a volume's size, spacing, origin, direction, pixel type, value range and metadata", "", false};
     return fovea::run_tool(argc, argv, info, params, [&](fovea::ToolContext& ctx) { run(ctx, opt); });
 }
