@@ -106,9 +106,12 @@ std::string geometry_problem(const Geometry& g) {
     return {};
 }
 
-ValueRange value_range(const Volume& v) {
+ValueRange value_range(const Volume& v) { return value_range(v.samples.data(), v.samples.size()); }
+
+ValueRange value_range(const float* samples, std::size_t count) {
     ValueRange r{std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(), 0};
-    for (float s : v.samples) {
+    for (std::size_t i = 0; i < count; ++i) {
+        const float s = samples[i];
         if (!std::isfinite(s)) {
             ++r.non_finite;
             continue;

@@ -79,5 +79,7 @@ struct ValueRange {
     std::size_t non_finite = 0;
 };
 ValueRange value_range(const Volume& v);
+// Over any float samples (e.g. every component of a vector volume).
+ValueRange value_range(const float* samples, std::size_t count);
 
 }  // namespace fovea

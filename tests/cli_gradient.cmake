@@ -29,11 +29,7 @@ set_tests_properties("gradient-shade: magnitude goldens, grids, vector files and
 
 # --gradient-out and --magnitude-out values against analytic gradients on an anisotropic oblique grid (numpy,
 # pynrrd): spectral exact and central's closed form at the voxels, ramps on other grids, magnitude = norm.
-add_test(NAME "gradient-shade: --gradient-out values per mm against analytic gradients (cosines, ramps, other grids)"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv gradient_values.py
-          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/gradient-values)
-set_tests_properties("gradient-shade: --gradient-out values per mm against analytic gradients (cosines, ramps, other grids)"
-  PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
+fovea_python_check("gradient-shade: --gradient-out values per mm against analytic gradients (cosines, ramps, other grids)" gradient_values.py ${WORK}/gradient-values cli)
 
 # Vector volumes (issue 22 item 2): volume-info and volume-convert read gradient-shade's --gradient-out; convert keeps
 # them as vectors in another format or takes one component or the length; the other tools refuse them with how to.

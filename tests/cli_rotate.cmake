@@ -35,11 +35,7 @@ add_test(NAME "rotate: --transform with --invert equals the inverse transform wr
 # about an oblique axis, scaled and translated (and the same as an ITK transform file), against the analytically
 # moved function at the output's voxel positions; freq within its derived bound (tests/cli/rotate_values.py),
 # the spatial kernels less accurate.
-add_test(NAME "rotate: an oblique rotation with scaling matches the analytically moved object (freq within its bound)"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv rotate_values.py
-          ${BIN} ${FOVEA_TEST_DATA} ${RWORK}/values)
-set_tests_properties("rotate: an oblique rotation with scaling matches the analytically moved object (freq within its bound)"
-  PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
+fovea_python_check("rotate: an oblique rotation with scaling matches the analytically moved object (freq within its bound)" rotate_values.py ${RWORK}/values cli)
 # --fill defaults to the input's background (issue 22 item 4): the median of its border, CT air for the head CT
 # (not a frame of 0 HU), in the report; a constant volume rotated stays constant; --fill VALUE still rules.
 add_test(NAME "rotate: the default fill is the input's border median, in the report"

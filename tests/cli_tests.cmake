@@ -17,6 +17,16 @@ file(MAKE_DIRECTORY ${WORK} ${BAD})
 #   The factor 4 covers plans other CPUs pick: on this machine FFTW_MEASURE's plans and thread counts moved
 #   samples by 1/4 to 1/20 of eps L max|b| (session notes of issue 21).
 # - Integer outputs: a float result within its rounding of a .5 boundary rounds either way: ATOL 1, RTOL 0.
+# A Python check of tests/cli (python_check.sh: a venv in the build tree with the field's readers from PyPI):
+# it prints one ok/FAIL line per check and passes with "0 failures".
+function(fovea_python_check name script work labels)
+  add_test(NAME "${name}"
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv ${script}
+            ${BIN} ${FOVEA_TEST_DATA} ${work})
+  set_tests_properties("${name}" PROPERTIES LABELS "${labels}" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
+                       RESOURCE_LOCK python-check-venv)
+endfunction()
+
 function(fovea_golden name tool)
   cmake_parse_arguments(G "" "RTOL;ATOL" "" ${ARGN})
   if(NOT DEFINED G_RTOL)
@@ -117,11 +127,7 @@ set_tests_properties("wavelet-preview: level 0 is fvr-project's image on the sam
   PROPERTIES FIXTURES_REQUIRED head32 LABELS cli)
 # The coarse levels against what they must be (tests/cli/wavelet_levels.py): haar's are the block means of
 # fvr-project's image, bspline2's are bilinear between nodes 2^j apart; each coarser level is farther from L0.
-add_test(NAME "wavelet-preview: coarse levels are haar block means and bspline2 bilinear images of fvr-project's"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv wavelet_levels.py
-          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/wavelet-levels)
-set_tests_properties("wavelet-preview: coarse levels are haar block means and bspline2 bilinear images of fvr-project's"
-  PROPERTIES LABELS cli TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n" RESOURCE_LOCK python-check-venv)
+fovea_python_check("wavelet-preview: coarse levels are haar block means and bspline2 bilinear images of fvr-project's" wavelet_levels.py ${WORK}/wavelet-levels cli)
 # Fewer levels than the default is said, in one line and in the report (issue 22 item 8): the oblique EPI's slice
 # grid is too small for bspline2's 41-tap filters at 3 levels.
 add_test(NAME "wavelet-preview: says when the default 3 levels do not fit"
@@ -459,28 +465,13 @@ set_tests_properties("resample: auto takes the slice thickness from the NRRD hea
 
 # NIfTI against nibabel (issue 19): grids (sform, qform, neither, disagreeing, sheared), scaling, byte order,
 # voxels, resampled outputs' affines, a .nii.gz input's pipeline stem, hostile files. nibabel from PyPI.
-add_test(NAME "nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv nifti_nibabel.py
-          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/nifti-nibabel)
-set_tests_properties("nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)"
-  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
-  RESOURCE_LOCK python-check-venv)
+fovea_python_check("nifti: reads and writes what nibabel reads and writes (real volumes, oblique affines)" nifti_nibabel.py ${WORK}/nifti-nibabel "cli;realdata;format")
 # Compressed outputs (issue 20): one standard stream that SimpleITK, pynrrd, nibabel, zlib and gunzip read
 # bit-exact in every format, type and level; SimpleITK's compressed files read by fovea; corrupt files refused.
-add_test(NAME "compress: every compressed output reads bit-exact in SimpleITK, pynrrd, nibabel, zlib and gunzip"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv compressed_readers.py
-          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/compressed-readers)
-set_tests_properties("compress: every compressed output reads bit-exact in SimpleITK, pynrrd, nibabel, zlib and gunzip"
-  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
-  RESOURCE_LOCK python-check-venv)
+fovea_python_check("compress: every compressed output reads bit-exact in SimpleITK, pynrrd, nibabel, zlib and gunzip" compressed_readers.py ${WORK}/compressed-readers "cli;realdata;format")
 # DICOM series folders made with pydicom from the real oblique MR, against dcm2niix (issue 19): sorting, rescale,
 # RLE, --series, and the refusals (missing slice, tilt, mixed sizes, short pixels, not DICOM, empty).
-add_test(NAME "dicom: series folders read as written and as dcm2niix reads them; broken series refused"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_check.sh ${CMAKE_BINARY_DIR}/python-check-venv dicom_series.py
-          ${BIN} ${FOVEA_TEST_DATA} ${WORK}/dicom-series)
-set_tests_properties("dicom: series folders read as written and as dcm2niix reads them; broken series refused"
-  PROPERTIES LABELS "cli;realdata;format" TIMEOUT 900 PASS_REGULAR_EXPRESSION "\n0 failures\n"
-  RESOURCE_LOCK python-check-venv)
+fovea_python_check("dicom: series folders read as written and as dcm2niix reads them; broken series refused" dicom_series.py ${WORK}/dicom-series "cli;realdata;format")
 
 # --- --labels (docs/methods.md 4.8): a label map in, only its labels out, in its integer type ---
 file(WRITE ${WORK}/labels.nrrd "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 3\nspacings: 1 1 3\nencoding: ascii\n\n0 0 0 0 0 0 0 1 1 1 1 0 0 1 1 1 1 0 0 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 1 1 1 1 0 0 1 2 2 1 0 0 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 1 1 1 1 0 0 1 2 2 1 0 0 1 1 1 1 0 0 0 0 0 0 0\n")

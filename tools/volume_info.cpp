@@ -66,18 +66,7 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
                 throw InputError(opt.input, "the header declares " + mib_text(3.0 * double(info.geometry.voxel_count()) * sizeof(float)) +
                                                 " of vectors (as float), more than --max-memory " + mib_text(budget));
             const io::VectorVolume vectors = io::read_vector_volume(opt.input);
-            ValueRange r;
-            r.min = std::numeric_limits<float>::infinity();
-            r.max = -r.min;
-            for (float c : vectors.components) {
-                if (!std::isfinite(c)) {
-                    ++r.non_finite;
-                    continue;
-                }
-                r.min = std::min(r.min, c);
-                r.max = std::max(r.max, c);
-            }
-            range = r;
+            range = value_range(vectors.components.data(), vectors.components.size());
         } else {
             const double budget = opt.max_memory.empty() ? 0.0 : parse_memory_size(opt.max_memory, "--max-memory");
             io::LoadedVolume loaded = io::read_volume(opt.input, budget);

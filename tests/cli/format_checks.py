@@ -30,6 +30,14 @@ def lps_affine(info):
     return a
 
 
+def rotation(axis, degrees):
+    """The 3x3 rotation by `degrees` counter-clockwise about `axis` (Rodrigues)."""
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    a = np.radians(degrees)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * k @ k
+
+
 def finish():
     print(f"{len(failures)} failures")
     sys.exit(1 if failures else 0)

@@ -19,17 +19,10 @@ import os
 import nrrd
 import numpy as np
 
-from format_checks import WORK, check, finish, run
+from format_checks import WORK, check, finish, rotation, run
 
 os.makedirs(WORK, exist_ok=True)
 SPACING = np.array([0.8, 1.1, 2.5])
-
-
-def rotation(axis, degrees):
-    axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    a = np.radians(degrees)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * k @ k
 
 
 DIRECTION = rotation([1, 2, 3], 25.0)  # columns: the index axes in LPS

@@ -50,7 +50,12 @@ def levels(wavelet):
     prefix = os.path.join(WORK, wavelet + ".nrrd")
     r = run("wavelet-preview", head, "-o", prefix, "--wavelet", wavelet, "--levels", str(LEVELS[wavelet]), *view)
     check(r.returncode == 0, f"wavelet-preview --wavelet {wavelet} runs" + (f": {r.stderr.strip()}" if r.returncode else ""))
-    return [image(os.path.join(WORK, f"{wavelet}_L{j}.nrrd")) for j in range(LEVELS[wavelet] + 1)] if r.returncode == 0 else None
+    if r.returncode != 0:
+        return None
+    stack = [image(os.path.join(WORK, f"{wavelet}_L{j}.nrrd")) for j in range(LEVELS[wavelet] + 1)]
+    err0 = float(np.max(np.abs(stack[0] - reference))) / peak
+    check(err0 < TOL, f"{wavelet} L0 is fvr-project's image ({err0:.2g} of the peak)")
+    return stack
 
 
 def block_view(a, size, oy, ox):
@@ -62,8 +67,6 @@ def block_view(a, size, oy, ox):
 
 haar = levels("haar")
 if haar:
-    err0 = float(np.max(np.abs(haar[0] - reference))) / peak
-    check(err0 < TOL, f"haar L0 is fvr-project's image ({err0:.2g} of the peak)")
     for j in range(1, LEVELS["haar"] + 1):
         size = 2 ** j
         # The alignment of the slice grid's blocks on the detector: the offsets with constant blocks.
@@ -79,8 +82,6 @@ if haar:
 
 bspline = levels("bspline2")
 if bspline:
-    err0 = float(np.max(np.abs(bspline[0] - reference))) / peak
-    check(err0 < TOL, f"bspline2 L0 is fvr-project's image ({err0:.2g} of the peak)")
     for j in range(1, LEVELS["bspline2"] + 1):
         size = 2 ** j
         for axis, name in ((1, "rows"), (0, "columns")):
