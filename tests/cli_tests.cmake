@@ -346,6 +346,8 @@ fovea_expect_failure(unexpected-arguments 2 "^resample-iso: unexpected arguments
 
 # Start-up (issue 22 item 10): tools that can write images load OpenImageIO (about 240 libraries) only when they
 # write one; --version and volume outputs never load it; an image output does.
+# (Sanitized builds link the writer in: tools/image_io/CMakeLists.txt.)
+if(NOT FOVEA_SANITIZE)
 foreach(tool fvr-project wavelet-preview gradient-shade fovea-check-image fovea-phantom fovea-pipeline)
   add_test(NAME "start-up: ${tool} --version does not load OpenImageIO"
     COMMAND sh -c "LD_DEBUG=libs \"${BIN}/${tool}\" --version 2>&1")
@@ -356,6 +358,7 @@ add_test(NAME "start-up: an image output loads the image writer"
   COMMAND sh -c "LD_DEBUG=libs \"${BIN}/fovea-phantom\" head --size 8 --project -o \"${WORK}/startup.png\" 2>&1")
 set_tests_properties("start-up: an image output loads the image writer" PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "calling init: [^\n]*libfovea_image_writer.so")
+endif()
 
 # --- Pipes: '-' reads stdin and writes stdout as NRRD ---
 foreach(volume mr_epi_oblique_aniso_vox.mha mr_brain_pd_oblique_series.nrrd)

@@ -21,6 +21,10 @@ using ImageWriter = const char* (*)(const char*, int, int, int, const void*);
 // The plugin beside the tools: <bin>/../lib/fovea/ in the build tree and in an installation (tests run from
 // <build>/tests, at the same depth). Loaded once, on the first image written.
 ImageWriter image_writer(const std::string& output) {
+#ifdef FOVEA_IMAGE_WRITER_LINKED
+    (void)output;
+    return &fovea_image_write;
+#endif
     static std::once_flag once;
     static ImageWriter writer = nullptr;
     static std::string problem;
