@@ -38,14 +38,21 @@ fovea::Volume scalar_from_vectors(const fovea::io::VectorVolume& v, const std::s
     return out;
 }
 
+// From the header, before any data is read: what the process holds, the samples as float, and the
+// writer's encoding buffers (under a quarter of them: docs/benchmarks_io.md's memory table).
+void refuse_over_budget(fovea::ToolContext& ctx, const Options& opt, double sample_bytes) {
+    using namespace fovea;
+    const double budget = opt.max_memory.empty() ? physical_memory_bytes() : parse_memory_size(opt.max_memory, "--max-memory");
+    const double estimate = resident_memory_bytes() + 1.25 * sample_bytes;
+    ctx.report_extra()["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));
+    if (estimate > budget)
+        throw InputError(opt.input, "estimated peak memory " + mib_text(estimate) + " exceeds --max-memory " + mib_text(budget));
+}
+
 // A vector volume: written as vectors (another format), or one component / the length as scalars.
 void convert_vectors(fovea::ToolContext& ctx, const Options& opt, const fovea::io::VolumeFileInfo& header) {
     using namespace fovea;
-    const double bytes = 3.0 * double(header.geometry.voxel_count()) * sizeof(float);
-    const double budget = opt.max_memory.empty() ? physical_memory_bytes() : parse_memory_size(opt.max_memory, "--max-memory");
-    if (resident_memory_bytes() + 1.25 * bytes > budget)
-        throw InputError(opt.input, "estimated peak memory " + mib_text(resident_memory_bytes() + 1.25 * bytes) +
-                                        " exceeds --max-memory " + mib_text(budget));
+    refuse_over_budget(ctx, opt, 3.0 * double(header.geometry.voxel_count()) * sizeof(float));
     const io::VectorVolume vectors = [&] {
         auto stage = ctx.stage("read");
         return io::read_vector_volume(opt.input);
@@ -68,19 +75,6 @@ void convert_vectors(fovea::ToolContext& ctx, const Options& opt, const fovea::i
     io::write_volume_output(ctx, scalars, opt.output, out);
 }
 
-// From the header, before any data is read: what the process holds, the volume as float, and the
-// writer's encoding buffers (under a quarter of it: docs/benchmarks_io.md's memory table).
-void refuse_over_budget(fovea::ToolContext& ctx, const Options& opt) {
-    using namespace fovea;
-    if (files::is_stdio(opt.input)) return;  // known only once spooled; read_volume checks the samples then
-    const double budget = opt.max_memory.empty() ? physical_memory_bytes() : parse_memory_size(opt.max_memory, "--max-memory");
-    const Geometry header = io::read_volume_info(opt.input).geometry;
-    const double estimate = resident_memory_bytes() + 1.25 * double(header.voxel_count()) * sizeof(float);
-    ctx.report_extra()["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));
-    if (estimate > budget)
-        throw InputError(opt.input + ": estimated peak memory " + mib_text(estimate) + " exceeds --max-memory " + mib_text(budget));
-}
-
 void run(fovea::ToolContext& ctx, const Options& opt) {
     using namespace fovea;
     files::check_output_path(opt.output, {opt.input});
@@ -90,7 +84,8 @@ void run(fovea::ToolContext& ctx, const Options& opt) {
     const io::VolumeFileInfo header = files::is_stdio(opt.input) ? io::VolumeFileInfo{} : io::read_volume_info(opt.input, true);
     if (header.components == 3) return convert_vectors(ctx, opt, header);
     if (!opt.component.empty()) throw InputError(opt.input, "--component: the volume holds scalars, not vectors");
-    refuse_over_budget(ctx, opt);
+    // stdin's size is known only once spooled: read_volume checks its samples against the budget then.
+    if (!files::is_stdio(opt.input)) refuse_over_budget(ctx, opt, double(header.geometry.voxel_count()) * sizeof(float));
     io::LoadedVolume loaded = io::read_input(ctx, opt.input);
     apply_nan_policy(ctx, loaded.volume, opt.input, opt.nan);
     ctx.report_extra()["source_pixel_type"] = io::pixel_type_name(loaded.info.pixel_type);
