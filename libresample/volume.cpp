@@ -106,6 +106,23 @@ std::string geometry_problem(const Geometry& g) {
     return {};
 }
 
+std::vector<float> face_samples(const Volume& v) {
+    const Index3& n = v.size();
+    std::vector<float> faces;
+    faces.reserve(2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2]));
+    for (std::size_t k = 0; k < n[2]; ++k)
+        for (std::size_t j = 0; j < n[1]; ++j) {
+            const float* row = v.samples.data() + n[0] * (j + n[1] * k);
+            if (j == 0 || k == 0 || j + 1 == n[1] || k + 1 == n[2]) {
+                faces.insert(faces.end(), row, row + n[0]);  // a whole row on a face
+            } else {
+                faces.push_back(row[0]);  // an interior row meets the faces at its ends only
+                if (n[0] > 1) faces.push_back(row[n[0] - 1]);
+            }
+        }
+    return faces;
+}
+
 ValueRange value_range(const Volume& v) { return value_range(v.samples.data(), v.samples.size()); }
 
 ValueRange value_range(const float* samples, std::size_t count) {

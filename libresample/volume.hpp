@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <map>
+#include <vector>
 #include <string>
 
 #include "libresample/aligned_allocator.hpp"
@@ -81,5 +82,7 @@ struct ValueRange {
 ValueRange value_range(const Volume& v);
 // Over any float samples (e.g. every component of a vector volume).
 ValueRange value_range(const float* samples, std::size_t count);
+// The samples on the volume's six faces, each once (x fastest): what its background is judged from.
+std::vector<float> face_samples(const Volume& v);
 
 }  // namespace fovea

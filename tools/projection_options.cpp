@@ -115,24 +115,20 @@ struct BorderStats {
 };
 
 BorderStats border_stats(const Volume& v) {
-    const Index3& n = v.size();
     BorderStats b;
-    std::size_t count = 0, padding = 0, air = 0;
-    for (std::size_t k = 0; k < n[2]; ++k)
-        for (std::size_t j = 0; j < n[1]; ++j)
-            for (std::size_t i = 0; i < n[0]; ++i) {
-                const double s = v.at(i, j, k);
-                b.range = std::max(b.range, std::abs(s));
-                if (i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2]) {
-                    b.mean += s;
-                    padding += s < -1500.0;
-                    air += s >= -1100.0 && s <= -900.0;
-                    ++count;
-                }
-            }
-    b.mean /= double(std::max<std::size_t>(1, count));
-    b.below_padding = double(padding) / double(std::max<std::size_t>(1, count));
-    b.air = double(air) / double(std::max<std::size_t>(1, count));
+    const ValueRange all = value_range(v);
+    b.range = std::max(std::abs(double(all.min)), std::abs(double(all.max)));
+    const std::vector<float> faces = face_samples(v);
+    std::size_t padding = 0, air = 0;
+    for (float s : faces) {
+        b.mean += s;
+        padding += s < -1500.0f;
+        air += s >= -1100.0f && s <= -900.0f;
+    }
+    const double count = double(std::max<std::size_t>(1, faces.size()));
+    b.mean /= count;
+    b.below_padding = double(padding) / count;
+    b.air = double(air) / count;
     return b;
 }
 

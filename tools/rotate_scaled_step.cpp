@@ -208,19 +208,9 @@ Volume rotate_scaled_labels(ToolContext& ctx, const RotateScaledOptions& opt, co
 
 // The input's background: the median of the samples on its faces (robust to the object touching a face).
 double border_median(const Volume& v) {
-    const Index3& n = v.size();
-    std::vector<float> border;
-    border.reserve(2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2]));
-    for (std::size_t k = 0; k < n[2]; ++k)
-        for (std::size_t j = 0; j < n[1]; ++j)
-            for (std::size_t i = 0; i < n[0]; ++i)
-                if (i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2]) {
-                    border.push_back(v.at(i, j, k));
-                } else if (i == 1 && n[0] > 2) {
-                    i = n[0] - 2;  // skip the interior of this row
-                }
-    const auto middle = border.begin() + std::ptrdiff_t(border.size() / 2);
-    std::nth_element(border.begin(), middle, border.end());
+    std::vector<float> faces = face_samples(v);
+    const auto middle = faces.begin() + std::ptrdiff_t(faces.size() / 2);
+    std::nth_element(faces.begin(), middle, faces.end());
     return *middle;
 }
 
