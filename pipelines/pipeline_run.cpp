@@ -132,8 +132,8 @@ double estimate_memory(const PipelineSpec& spec, const InputSource& input) {
     }
     // The image writer, once loaded for a step's image output, stays loaded for the rest of the chain.
     for (std::size_t i = 0; i < bound.size(); ++i)
-        for (const auto& out : bound[i].step->planned_outputs(bound[i].save_path))
-            if (io::is_image_path(out)) return peak + io::image_writer_resident_bytes;
+        if (const double writer = io::image_writer_bytes(bound[i].step->planned_outputs(bound[i].save_path)); writer > 0.0)
+            return peak + writer;
     return peak;
 }
 
@@ -258,7 +258,7 @@ json resolved_plan(const PipelineSpec& spec, double max_memory) {
         if (!input.path.empty()) entry["path"] = input.path;
         else entry["phantom"] = bind_phantom(input, "inputs")->params().values_json();
         const double estimate = baseline + estimate_memory(spec, input);
-        entry["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));  // as mib_text
+        entry["memory_estimate_mib"] = mib_rounded_up(estimate);
         if (estimate > max_memory) entry["error"] = over_budget(estimate, max_memory);
         const auto bound = bind_steps(spec, input);
         for (std::size_t i = 0; i < bound.size(); ++i) {
@@ -370,7 +370,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                 continue;
             }
             results[i] = run_input(spec, i, run);
-            results[i]["memory_estimate_mib"] = std::ceil(estimate[i] / (1024.0 * 1024.0));
+            results[i]["memory_estimate_mib"] = mib_rounded_up(estimate[i]);
             announce(results[i], settings.run.quiet);
         }
     } else {
@@ -405,7 +405,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                                                  : "worker exited with status " + std::to_string(WEXITSTATUS(status)) + " without a report";
                 r["seconds"] = seconds_since(w.start);
             }
-            r["memory_estimate_mib"] = std::ceil(w.memory / (1024.0 * 1024.0));
+            r["memory_estimate_mib"] = mib_rounded_up(w.memory);
             announce(r, settings.run.quiet);
             results[w.index] = r;
             in_use -= w.memory;

@@ -44,7 +44,7 @@ void refuse_over_budget(fovea::ToolContext& ctx, const Options& opt, double samp
     using namespace fovea;
     const double budget = opt.max_memory.empty() ? physical_memory_bytes() : parse_memory_size(opt.max_memory, "--max-memory");
     const double estimate = resident_memory_bytes() + 1.25 * sample_bytes;
-    ctx.report_extra()["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));
+    ctx.report_extra()["memory_estimate_mib"] = mib_rounded_up(estimate);
     if (estimate > budget)
         throw InputError(opt.input, "estimated peak memory " + mib_text(estimate) + " exceeds --max-memory " + mib_text(budget));
 }

@@ -47,9 +47,11 @@ double parse_memory_size(const std::string& text, const std::string& option) {
     return value * scale;
 }
 
+double mib_rounded_up(double bytes) { return std::ceil(bytes / (1024.0 * 1024.0)); }
+
 std::string mib_text(double bytes) {
     char text[32];
-    std::snprintf(text, sizeof text, "%.0f MiB", std::ceil(bytes / (1024.0 * 1024.0)));
+    std::snprintf(text, sizeof text, "%.0f MiB", mib_rounded_up(bytes));
     return text;
 }
 

@@ -11,6 +11,8 @@ double physical_memory_bytes();
 double resident_memory_bytes();
 // "8G", "512M", "1.5T", "4096K", or bytes; UsageError naming `option` otherwise.
 double parse_memory_size(const std::string& text, const std::string& option);
+// Whole MiB, rounded up: the number reports and messages give.
+double mib_rounded_up(double bytes);
 // "123 MiB"
 std::string mib_text(double bytes);
 

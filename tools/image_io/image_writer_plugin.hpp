@@ -11,6 +11,7 @@ const char* fovea_image_write(const char* path, int width, int height, int bits,
 
 #ifdef __cplusplus
 #include <string>
+#include <vector>
 
 #include "tools/common/files.hpp"
 
@@ -23,6 +24,12 @@ inline bool is_image_path(const std::string& path) {
 // What loading the plugin adds to a process's resident memory, for --max-memory estimates: 106 MiB measured
 // (fvr-project on a 32^3 volume: peak RSS 132 MiB writing .png, 26 MiB writing .nrrd), rounded up.
 constexpr double image_writer_resident_bytes = 112.0 * 1024.0 * 1024.0;
+// That cost if any of a step's outputs is an image (the writer stays loaded once it is), else 0.
+inline double image_writer_bytes(const std::vector<std::string>& outputs) {
+    for (const std::string& out : outputs)
+        if (is_image_path(out)) return image_writer_resident_bytes;
+    return 0.0;
+}
 }  // namespace fovea::io
 #endif
 

@@ -33,13 +33,9 @@ void refuse_over_budget(ToolContext& ctx, const Step& step, const std::string& i
     if (!step.generates_volume() && files::is_stdio(input)) return;
     const double budget = max_memory.empty() ? physical_memory_bytes() : parse_memory_size(max_memory, "--max-memory");
     const Geometry header = step.generates_volume() ? Geometry{} : io::read_volume_info(input).geometry;
-    double estimate = resident_memory_bytes() + step.estimate(header).bytes;
-    for (const std::string& out : step.planned_outputs(path_with_role(step.params(), cli::ParamRole::output)))
-        if (io::is_image_path(out)) {
-            estimate += io::image_writer_resident_bytes;  // the image writer, loaded for the first image
-            break;
-        }
-    ctx.report_extra()["memory_estimate_mib"] = std::ceil(estimate / (1024.0 * 1024.0));
+    const double estimate = resident_memory_bytes() + step.estimate(header).bytes +
+                            io::image_writer_bytes(step.planned_outputs(path_with_role(step.params(), cli::ParamRole::output)));
+    ctx.report_extra()["memory_estimate_mib"] = mib_rounded_up(estimate);
     if (estimate > budget)
         throw InputError((input.empty() ? std::string() : input + ": ") + "estimated peak memory " + mib_text(estimate) +
                          " exceeds --max-memory " + mib_text(budget));
