@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # The pipeline runner: specs chaining the tools' Steps in memory.
-add_library(fovea_pipeline STATIC step_registry.cpp pipeline_spec.cpp pipeline_run.cpp)
+add_library(fovea_pipeline STATIC step_registry.cpp pipeline_spec.cpp pipeline_run.cpp snakemake_export.cpp)
 target_link_libraries(fovea_pipeline PUBLIC fovea_volume_steps fovea_image_steps fovea_gradient_steps fovea_rotate_step)
 add_dependencies(fovea_pipeline fovea_version)
 

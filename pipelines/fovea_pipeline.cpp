@@ -14,6 +14,8 @@
 #include "fovea_version.hpp"
 #include "pipelines/pipeline_run.hpp"
 #include "pipelines/pipeline_spec.hpp"
+#include "pipelines/snakemake_export.hpp"
+#include "tools/common/counted.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/common/memory_budget.hpp"
@@ -52,6 +54,21 @@ std::string self_executable(const char* argv0) {
     return ec ? fs::absolute(argv0).string() : self.string();
 }
 
+// How an exported workflow's jobs call this program: by name when PATH finds this very file
+// (an installation shared by the cluster's nodes), else by its absolute path.
+std::string executable_for_jobs(const std::string& self) {
+    const char* path = std::getenv("PATH");
+    std::string dirs = path ? path : "";
+    for (std::size_t start = 0; start <= dirs.size();) {
+        const std::size_t end = std::min(dirs.find(':', start), dirs.size());
+        const fs::path candidate = fs::path(dirs.substr(start, end - start)) / "fovea-pipeline";
+        std::error_code ec;
+        if (end > start && fs::exists(candidate, ec)) return fs::equivalent(candidate, self, ec) ? "fovea-pipeline" : self;
+        start = end + 1;
+    }
+    return self;
+}
+
 // The shipped specs: share/fovea/pipelines beside the executable's bin/ folder, in an
 // installation and in the build tree (which holds a copy).
 fs::path shipped_spec_dir(const char* argv0) {
@@ -81,15 +98,6 @@ struct SpecArgs {
     std::vector<std::string> sets, inputs;
 
     Overrides overrides() const { return {sets, inputs, shown, spec_dir}; }
-    // The arguments a worker or an exported job passes to reproduce this spec.
-    // An exported job names its own input (--input), so exports leave the inputs out.
-    std::vector<std::string> forwarded(bool for_export) const {
-        std::vector<std::string> a{for_export ? fs::absolute(spec).string() : spec};
-        for (const auto& s : sets) a.insert(a.end(), {"--set", s});
-        if (!for_export)
-            for (const auto& i : inputs) a.insert(a.end(), {"--input", i});
-        return a;
-    }
 };
 
 void add_spec_args(CLI::App* cmd, SpecArgs& a) {
@@ -121,7 +129,7 @@ int main(int argc, char** argv) {
     int threads = std::max(1u, std::thread::hardware_concurrency());
     std::string max_memory;
     bool dry_run = false, force = false, quiet = false;
-    std::string report, worker_report, plan = "auto";
+    std::string report, worker_report, manifest, plan = "auto";
     int only = -1;
     CLI::App* run = app.add_subcommand("run", "Run a spec on its inputs (or --input)");
     add_spec_args(run, spec_args);
@@ -135,16 +143,25 @@ int main(int argc, char** argv) {
     run->add_option("--report", report, "Write the batch summary JSON (each input's status, outputs, time, error); - for stdout")
         ->type_name("FILE|-");
     run->add_option("--plan", plan, "FFTW planning for every step [default: auto]")->check(CLI::IsMember({"auto", "estimate", "measure"}));
+    run->add_option("--manifest", manifest, "Write the input's manifest here instead of OUTPUT_DIR/.fovea-pipeline (one input only; how exported workflows name their jobs' outputs)")
+        ->type_name("FILE");
     run->add_option("--only", only, "Run only the input with this index (how batch workers are started)")->group("");
     run->add_option("--worker-report", worker_report, "Where a worker writes its input's result")->group("");
 
     SpecArgs export_args;
-    std::string export_output;
+    SnakemakeSettings export_settings;
+    std::string export_memory;
     bool snakemake = false;
-    CLI::App* exp = app.add_subcommand("export", "Turn a batch into a workflow for an existing engine (one job per input)");
+    CLI::App* exp = app.add_subcommand("export", "Turn a batch into a workflow folder for Snakemake (one job per input; see pipelines/README.md)");
     add_spec_args(exp, export_args);
-    exp->add_flag("--snakemake", snakemake, "Write a Snakefile")->required();
-    exp->add_option("-o,--output", export_output, "The workflow file to write")->required()->type_name("FILE");
+    exp->add_flag("--snakemake", snakemake, "Write a Snakemake workflow (the only engine so far)")->required();
+    exp->add_option("-o,--output", export_settings.folder, "The workflow's folder: workflow/Snakefile, config/ (spec, sample sheet), profiles/slurm/")
+        ->required()
+        ->type_name("DIR");
+    exp->add_option("--threads-per-job", export_settings.threads_per_job, "Threads each job asks for and uses [default: 1]")->check(CLI::Range(1, 1024));
+    exp->add_option("--plan", export_settings.plan, "The jobs' FFTW planning [default: auto]")->check(CLI::IsMember({"auto", "estimate", "measure"}));
+    exp->add_option("--max-memory", export_memory, "Reject inputs whose estimated peak exceeds this (the largest node's memory) [default: no limit]")
+        ->type_name("SIZE");
 
     std::string schema_output = "-";
     CLI::App* schema = app.add_subcommand("schema", "Print the JSON Schema of specs (generated from the tools' parameters)");
@@ -167,12 +184,20 @@ int main(int argc, char** argv) {
             return 0;
         }
         if (exp->parsed()) {
-            PipelineSpec spec = load_spec(export_args.spec, export_args.overrides());
-            std::vector<std::string> forwarded = export_args.forwarded(true);
-            forwarded.insert(forwarded.end(), {"--set", "output_dir=" + fs::absolute(spec.output_dir).lexically_normal().string()});
-            files::check_output_path(export_output, protected_paths(spec));
-            files::write_text_atomic(export_output, snakemake_workflow(spec, self_executable(argv[0]), forwarded));
-            return 0;
+            const PipelineSpec spec = load_spec(export_args.spec, export_args.overrides());
+            export_settings.executable = executable_for_jobs(self_executable(argv[0]));
+            if (!export_memory.empty()) export_settings.max_memory = parse_memory_size(export_memory, "--max-memory");
+            const SnakemakeExport done = export_snakemake(spec, export_settings);
+            for (const auto& [input, reason] : done.rejected) std::cerr << "fovea-pipeline: rejected " << input << ": " << reason << "\n";
+            const std::size_t total = done.exported + done.rejected.size();
+            if (done.exported == 0) {
+                std::cerr << "fovea-pipeline: every input was rejected; nothing written\n";
+                return 1;
+            }
+            std::cerr << "fovea-pipeline: exported " << done.exported << " of " << counted(total, "input") << " to " << export_settings.folder
+                      << (done.rejected.empty() ? std::string() : " (rejected ones listed in " + (fs::path(export_settings.folder) / "config" / "rejected.tsv").string() + ")")
+                      << "; run: cd " << export_settings.folder << " && snakemake --cores N (or --profile profiles/slurm)\n";
+            return done.rejected.empty() ? 0 : 1;
         }
         PipelineSpec spec = load_spec(spec_args.spec, spec_args.overrides());
         if (only >= 0) {
@@ -183,7 +208,7 @@ int main(int argc, char** argv) {
         const double budget = max_memory.empty() ? physical_memory_bytes() : parse_memory_size(max_memory, "--max-memory");
         if (dry_run) {
             // Refuses what a run would refuse, with the same line and exit status.
-            const json plan = resolved_plan(spec, budget);
+            const json plan = resolved_plan(spec, jobs, threads, budget);
             write_json("-", plan);
             bool refused = false;
             for (const json& input : plan["inputs"])
@@ -194,10 +219,19 @@ int main(int argc, char** argv) {
             return refused ? 1 : 0;
         }
         if (!report.empty() && report != "-") files::check_output_path(report, protected_paths(spec));
+        if (!manifest.empty()) {
+            if (spec.inputs.size() != 1) throw UsageError("--manifest: for one input (this run has " + counted(spec.inputs.size(), "input") + ")");
+            std::vector<std::string> keep = protected_paths(spec);
+            keep.pop_back();  // the input's usual manifest: this one replaces it
+            const fs::path folder = fs::path(manifest).parent_path();
+            std::error_code ec;
+            if (!folder.empty()) fs::create_directories(folder, ec);
+            files::check_output_path(manifest, keep);
+        }
         prepare_outputs(spec);
         if (!worker_report.empty()) {
             // A worker: one input, its result where the batch reads it.
-            RunSettings settings{threads, quiet, plan, force};
+            RunSettings settings{threads, quiet, plan, force, manifest};
             const json r = run_input(spec, 0, settings);
             files::write_text_atomic(worker_report, r.dump() + "\n");
             return r["status"] == "failed" ? 1 : 0;
@@ -206,7 +240,7 @@ int main(int argc, char** argv) {
         batch.jobs = jobs;
         batch.threads = threads;
         batch.max_memory = budget;
-        batch.run = {threads, quiet, plan, force};
+        batch.run = {threads, quiet, plan, force, manifest};
         batch.executable = self_executable(argv[0]);
         batch.sets = spec_args.sets;
         const json summary = run_batch(spec, batch);

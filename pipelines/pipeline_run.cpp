@@ -90,8 +90,8 @@ std::string input_signature(const InputSource& input) {
     return fs::absolute(input.path).lexically_normal().string() + " " + std::to_string(size) + " " + std::to_string(time);
 }
 
-bool up_to_date(const PipelineSpec& spec, const InputSource& input, json& outputs) {
-    const json m = read_manifest(manifest_path(spec, input));
+bool up_to_date(const PipelineSpec& spec, const InputSource& input, const std::string& manifest, json& outputs) {
+    const json m = read_manifest(manifest);
     try {
         if (!m.is_object() || m.value("spec_hash", "") != spec.hash || m.value("input_signature", "") != input_signature(input) ||
             !m.contains("outputs") || !m["outputs"].is_array())
@@ -115,6 +115,15 @@ std::string manifest_path(const PipelineSpec& spec, const InputSource& input) {
     return (fs::path(spec.output_dir) / ".fovea-pipeline" / (input.stem + "-" + hash_text(identity).substr(0, 8) + ".json")).string();
 }
 
+// What runs hold beyond the model of their steps' data. Measured as peak RSS minus the estimate on the
+// bundled volumes and a 16 x 16 x 6 phantom through the shipped specs, 1 to 16 threads: up to 3.6 MiB at
+// any size (the readers' and writers' working state) and 4.6 MiB per thread (FFT and beam buffers left in
+// each thread's own malloc arena). Allowed with margin, since a cluster kills a job that exceeds its request.
+constexpr double run_fixed_bytes = 8.0 * 1024.0 * 1024.0;
+constexpr double run_thread_bytes = 6.0 * 1024.0 * 1024.0;
+
+double thread_memory_bytes(int threads) { return run_thread_bytes * std::max(1, threads); }
+
 double estimate_memory(const PipelineSpec& spec, const InputSource& input) {
     const auto bound = bind_steps(spec, input);
     const auto last = last_readers(spec);
@@ -131,6 +140,7 @@ double estimate_memory(const PipelineSpec& spec, const InputSource& input) {
         peak = std::max(peak, e.bytes + others);
     }
     // The image writer, once loaded for a step's image output, stays loaded for the rest of the chain.
+    peak += run_fixed_bytes;
     for (std::size_t i = 0; i < bound.size(); ++i)
         if (const double writer = io::image_writer_bytes(bound[i].step->planned_outputs(bound[i].save_path)); writer > 0.0)
             return peak + writer;
@@ -172,9 +182,10 @@ json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& s
     const InputSource& input = spec.inputs.at(index);
     const auto start = clock_type::now();
     json result{{"input", input.label}, {"stem", input.stem}, {"status", "ok"}, {"outputs", json::array()}, {"steps", json::array()}};
+    const std::string manifest = settings.manifest.empty() ? manifest_path(spec, input) : settings.manifest;
     if (!settings.force) {
         json outputs;
-        if (up_to_date(spec, input, outputs)) {
+        if (up_to_date(spec, input, manifest, outputs)) {
             result["status"] = "skipped";
             result["outputs"] = outputs;
             result["seconds"] = seconds_since(start);
@@ -222,7 +233,7 @@ json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& s
             for (const auto& o : report["outputs"]) result["outputs"].push_back(o["path"]);
             result["steps"].push_back(report);
         }
-        files::write_text_atomic(manifest_path(spec, input),
+        files::write_text_atomic(manifest,
                                  json{{"spec_hash", spec.hash},
                                       {"pipeline", spec.name},
                                       {"input", input.label},
@@ -248,18 +259,50 @@ std::string over_budget(double estimate, double budget) {
 }
 }  // namespace
 
-json resolved_plan(const PipelineSpec& spec, double max_memory) {
+MemoryPlan plan_memory(const PipelineSpec& spec, int jobs, int threads, double max_memory) {
+    const std::size_t n = spec.inputs.size();
+    MemoryPlan plan;
+    plan.estimate.assign(n, 0.0);
+    plan.error.assign(n, "");
+    // Each worker also holds what this process holds before any data: the libraries.
+    const double baseline = resident_memory_bytes();
+    double largest = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+        try {
+            plan.estimate[i] = baseline + estimate_memory(spec, spec.inputs[i]);
+        } catch (const std::exception& e) {
+            plan.error[i] = std::string("input: ") + e.what();
+            continue;
+        }
+        if (plan.estimate[i] <= max_memory) largest = std::max(largest, plan.estimate[i]);
+    }
+    // Threads in total are divided among the workers: no more workers than threads. Workers x memory
+    // stays under the budget even when every worker holds the largest input.
+    int workers = std::max(1, std::min({jobs, int(n), threads}));
+    while (workers > 1 && double(workers) * (largest + thread_memory_bytes(threads / workers)) > max_memory) --workers;
+    plan.workers = workers;
+    plan.threads_per_worker = std::max(1, threads / workers);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!plan.error[i].empty()) continue;
+        plan.estimate[i] += thread_memory_bytes(plan.threads_per_worker);
+        if (plan.estimate[i] > max_memory) plan.error[i] = over_budget(plan.estimate[i], max_memory);
+    }
+    return plan;
+}
+
+json resolved_plan(const PipelineSpec& spec, int jobs, int threads, double max_memory) {
     json plan{{"pipeline", spec.name}, {"spec", spec.file}, {"spec_hash", spec.hash}, {"output_dir", spec.output_dir},
               {"max_memory_mib", std::round(max_memory / (1024.0 * 1024.0))}, {"inputs", json::array()}};
-    // As run_batch estimates: each worker also holds what this process holds before any data (the libraries).
-    const double baseline = resident_memory_bytes();
-    for (const auto& input : spec.inputs) {
+    const MemoryPlan memory = plan_memory(spec, jobs, threads, max_memory);
+    plan["workers"] = memory.workers;
+    plan["threads_per_worker"] = memory.threads_per_worker;
+    for (std::size_t k = 0; k < spec.inputs.size(); ++k) {
+        const InputSource& input = spec.inputs[k];
         json entry{{"input", input.label}, {"stem", input.stem}, {"steps", json::array()}, {"outputs", json::array()}};
         if (!input.path.empty()) entry["path"] = input.path;
         else entry["phantom"] = bind_phantom(input, "inputs")->params().values_json();
-        const double estimate = baseline + estimate_memory(spec, input);
-        entry["memory_estimate_mib"] = mib_rounded_up(estimate);
-        if (estimate > max_memory) entry["error"] = over_budget(estimate, max_memory);
+        if (memory.estimate[k] > 0.0) entry["memory_estimate_mib"] = mib_rounded_up(memory.estimate[k]);
+        if (!memory.error[k].empty()) entry["error"] = memory.error[k];
         const auto bound = bind_steps(spec, input);
         for (std::size_t i = 0; i < bound.size(); ++i) {
             const StepSpec& s = spec.steps[i];
@@ -331,35 +374,17 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
     const auto start = clock_type::now();
     const std::size_t n = spec.inputs.size();
     std::string summary_note;
-    std::vector<double> estimate(n, 0.0);
     std::vector<json> results(n);
     std::vector<bool> runnable(n, true);
-    double largest = 0.0;
-    const double baseline = resident_memory_bytes();
-    for (std::size_t i = 0; i < n; ++i) {
-        try {
-            // Each worker also holds what this process holds before any data: the libraries.
-            estimate[i] = baseline + estimate_memory(spec, spec.inputs[i]);
-        } catch (const std::exception& e) {
-            results[i] = {{"input", spec.inputs[i].label}, {"status", "failed"}, {"error", std::string("input: ") + e.what()}, {"outputs", json::array()}};
+    const MemoryPlan memory = plan_memory(spec, settings.jobs, settings.threads, settings.max_memory);
+    const std::vector<double>& estimate = memory.estimate;
+    for (std::size_t i = 0; i < n; ++i)
+        if (!memory.error[i].empty()) {
+            results[i] = {{"input", spec.inputs[i].label}, {"status", "failed"}, {"outputs", json::array()}, {"error", memory.error[i]}};
             runnable[i] = false;
-            continue;
         }
-        if (estimate[i] > settings.max_memory) {
-            results[i] = {{"input", spec.inputs[i].label},
-                          {"status", "failed"},
-                          {"outputs", json::array()},
-                          {"error", over_budget(estimate[i], settings.max_memory)}};
-            runnable[i] = false;
-        } else {
-            largest = std::max(largest, estimate[i]);
-        }
-    }
-    // Threads in total are divided among the workers: no more workers than threads.
-    int workers = std::max(1, std::min({settings.jobs, int(n), settings.threads}));
-    // Workers x memory stays under the budget even when every worker holds the largest input.
-    if (largest > 0.0) workers = int(std::max(1.0, std::min(double(workers), std::floor(settings.max_memory / largest))));
-    const int threads = std::max(1, settings.threads / workers);
+    const int workers = memory.workers;
+    const int threads = memory.threads_per_worker;
 
     if (workers == 1) {
         RunSettings run = settings.run;
@@ -465,50 +490,6 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
     if (!summary_note.empty()) summary["note"] = summary_note;
     summary["seconds"] = seconds_since(start);
     return summary;
-}
-
-namespace {
-
-// A Python string literal that Snakemake's shell formatting leaves alone.
-std::string python_literal(const std::string& text) {
-    std::string braces;
-    for (char c : text) {
-        braces += c;
-        if (c == '{' || c == '}') braces += c;
-    }
-    return json(braces).dump();
-}
-
-std::string shell_quoted(const std::string& arg) {
-    std::string out = "'";
-    for (char c : arg) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return out + "'";
-}
-
-}  // namespace
-
-std::string snakemake_workflow(const PipelineSpec& spec, const std::string& executable, const std::vector<std::string>& spec_args) {
-    std::string base;
-    for (const auto& a : spec_args) base.append(" ").append(shell_quoted(a));  // (not " " + ...: gcc 12 -O3 warns falsely, -Wrestrict)
-    std::string rules, all;
-    for (std::size_t i = 0; i < spec.inputs.size(); ++i) {
-        const InputSource& input = spec.inputs[i];
-        const std::string manifest = fs::absolute(manifest_path(spec, input)).lexically_normal().string();
-        // Braces in paths are wildcards to Snakemake: python_literal doubles them.
-        all += "        " + python_literal(manifest) + ",\n";
-        rules += "\nrule input_" + std::to_string(i) + ":\n";
-        if (!input.path.empty()) rules += "    input: " + python_literal(fs::absolute(input.path).lexically_normal().string()) + "\n";
-        rules += "    output: " + python_literal(manifest) + "\n";
-        rules += "    threads: 1\n";
-        const std::string which = input.path.empty() ? " --only " + std::to_string(i) : " --input " + shell_quoted(fs::absolute(input.path).string());
-        rules += "    shell: " + python_literal(shell_quoted(executable) + " run" + base + which + " --force --quiet") + " + \" --threads {threads}\"\n";
-    }
-    return "# Generated by `fovea-pipeline export --snakemake` from " + spec.file + " (spec hash " + spec.hash +
-           ").\n# One job per input; each runs `fovea-pipeline run` for its input, and its\n"
-           "# output is the manifest that run writes once all of the input's outputs are in place.\n"
-           "# Run with: snakemake -s THIS_FILE --cores N   (or any Snakemake executor)\n\n"
-           "rule all:\n    input:\n" +
-           all + "\n" + rules;
 }
 
 }  // namespace fovea::pipeline

@@ -16,6 +16,7 @@ struct RunSettings {
     bool quiet = false;
     std::string plan = "auto";
     bool force = false;  // redo inputs whose outputs are up to date
+    std::string manifest;  // where a single input's manifest goes instead of manifest_path() (exported jobs)
 };
 
 // Before any work: makes the output folders and runs every step's checks for
@@ -25,16 +26,28 @@ void prepare_outputs(const PipelineSpec& spec);
 // Status, outputs, time, error and the steps' tool reports of one input.
 nlohmann::json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& settings);
 
-// Peak memory of one input's chain in bytes, from headers only.
+// Peak memory of one input's chain in bytes, from headers only, with what a run holds at any size
+// (but not the libraries, which the caller measures, nor the threads: thread_memory_bytes).
 double estimate_memory(const PipelineSpec& spec, const InputSource& input);
+// What a run's threads hold beyond the model of its data (their own buffers and malloc arenas).
+double thread_memory_bytes(int threads);
 
 // Where a finished input records its spec hash and outputs (for resuming).
 std::string manifest_path(const PipelineSpec& spec, const InputSource& input);
 
+// How a batch fits its memory budget: each input's estimate (what this process holds, the chain's peak and
+// its worker's threads), why an input cannot run (empty if it can), the workers and their threads.
+struct MemoryPlan {
+    std::vector<double> estimate;
+    std::vector<std::string> error;
+    int workers = 1;
+    int threads_per_worker = 1;
+};
+MemoryPlan plan_memory(const PipelineSpec& spec, int jobs, int threads, double max_memory);
+
 // The resolved plan --dry-run prints: every input, every step with its final parameters, every output, and the
-// memory estimate a run uses (what this process holds plus the chain's peak); an input over `max_memory` gets
-// the "error" a run would refuse it with.
-nlohmann::json resolved_plan(const PipelineSpec& spec, double max_memory);
+// memory estimate a run uses (plan_memory's); an input a run would refuse gets its "error".
+nlohmann::json resolved_plan(const PipelineSpec& spec, int jobs, int threads, double max_memory);
 
 struct BatchSettings {
     int jobs = 1;
@@ -49,8 +62,5 @@ struct BatchSettings {
 
 // Runs every input; returns the summary (each input's status, outputs, time and error).
 nlohmann::json run_batch(const PipelineSpec& spec, const BatchSettings& settings);
-
-// A Snakemake workflow with one job per input, each calling `fovea-pipeline run` for that input.
-std::string snakemake_workflow(const PipelineSpec& spec, const std::string& executable, const std::vector<std::string>& spec_args);
 
 }  // namespace fovea::pipeline

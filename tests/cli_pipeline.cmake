@@ -60,6 +60,12 @@ add_test(NAME "pipeline: --dry-run refuses an input over --max-memory as the run
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_dry_run_memory.sh ${BIN} ${WORK}/pipeline-dry-run-memory)
 set_tests_properties("pipeline: --dry-run refuses an input over --max-memory as the run does" PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "dry run and run both refuse at")
+# The memory estimate (batch workers, an exported job's mem_mb) bounds each run's measured peak (issue 23).
+# Not under the sanitizers, whose shadow memory is no part of what fovea's own runs hold.
+if(NOT FOVEA_SANITIZE)
+  fovea_python_check("pipeline: the memory estimate bounds the measured peak RSS (real volumes, 1 and 4 threads)"
+                     pipeline_memory_bound.py ${WORK}/pipeline-memory-bound "cli;realdata")
+endif()
 # Counts agree with their nouns (issue 22 item 6): one output is "1 output".
 add_test(NAME "pipeline: the progress line says 1 output"
   COMMAND ${BIN}/fovea-pipeline run slice-interpolation --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd
@@ -99,11 +105,21 @@ fovea_pipeline_golden(xray_preview_epi_frontal xray-preview mr_epi_oblique_aniso
   --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd --set frontal.save={stem}_frontal.nrrd --set frontal.detector=48
   --set lateral.detector=48 --set progressive.detector=48 RTOL 0 ATOL 0.77)
 
-# The Snakemake export, run by Snakemake itself (from PyPI, in a virtual environment kept in the build folder).
-add_test(NAME "pipeline: exported Snakemake workflow equals the direct batch"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_snakemake.sh ${BIN} ${BIN}/fovea-volume-compare ${WORK}/pipeline-snakemake
+# The Snakemake export, run by Snakemake itself (from PyPI, in a virtual environment kept in the build folder):
+# on this machine, and through Snakemake's SLURM executor on a single-node SLURM cluster with accounting
+# (munge, slurmctld, slurmd, slurmdbd on a private MariaDB) that the test installs, starts and stops by PID.
+# Exit 77 (skipped) only where it cannot install (not root) or a foreign /etc/slurm/slurm.conf is in the way.
+add_test(NAME "pipeline: exported Snakemake workflow equals the direct batch (local executor)"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_snakemake.sh local ${BIN} ${WORK}/pipeline-snakemake
           ${PIPELINES} ${FOVEA_TEST_DATA} ${CMAKE_BINARY_DIR}/snakemake-venv)
-set_tests_properties("pipeline: exported Snakemake workflow equals the direct batch" PROPERTIES LABELS "engine;realdata" TIMEOUT 900)
+set_tests_properties("pipeline: exported Snakemake workflow equals the direct batch (local executor)" PROPERTIES
+  LABELS "engine;realdata" TIMEOUT 900 PASS_REGULAR_EXPRESSION "pipeline snakemake export \\(local\\): ok" RESOURCE_LOCK snakemake-venv)
+add_test(NAME "pipeline: exported Snakemake workflow on a real SLURM cluster equals the direct batch"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_snakemake.sh slurm ${BIN} ${WORK}/pipeline-slurm
+          ${PIPELINES} ${FOVEA_TEST_DATA} ${CMAKE_BINARY_DIR}/snakemake-venv)
+set_tests_properties("pipeline: exported Snakemake workflow on a real SLURM cluster equals the direct batch" PROPERTIES
+  LABELS "engine;slurm;realdata" TIMEOUT 1200 SKIP_RETURN_CODE 77 RESOURCE_LOCK snakemake-venv
+  PASS_REGULAR_EXPRESSION "pipeline snakemake export \\(slurm\\): ok")
 
 # Regressions from the adversarial review: outputs that would destroy inputs or escape output_dir.
 fovea_bad_spec(output-is-an-input "^fovea-pipeline: steps\\[0\\] \\(resample-iso\\) for .*/head32.nrrd: its output .*/head32_iso.nrrd is the input "
@@ -124,3 +140,20 @@ file(WRITE ${SPECS}/report-over-input.json "{\"inputs\": \"${WORK}/head32.nrrd\"
 fovea_expect_failure(pipeline-report-over-input 1 "^fovea-pipeline: .*/head32.nrrd: output is the same file as input " INPUT ${WORK}/head32.nrrd
   OUTPUT ${WORK}/pipeline-bad-report-over-input-out COMMAND fovea-pipeline run ${SPECS}/report-over-input.json --report ${WORK}/head32.nrrd)
 set_tests_properties("bad input: pipeline-report-over-input" PROPERTIES FIXTURES_REQUIRED "cli_input;head32")
+
+# The Snakemake export refuses what is not its own to replace, and --manifest is for one input (issue 23).
+file(WRITE ${WORK}/foreign-workflow/workflow/Snakefile "rule all:\n    input: 'results.txt'\n")
+fovea_expect_failure(pipeline-export-foreign-folder 2
+  "^fovea-pipeline: -o: .*/foreign-workflow/workflow/Snakefile was not written by fovea-pipeline export; refusing to replace it \\(choose another folder\\)$"
+  INPUT ${WORK}/foreign-workflow/workflow/Snakefile
+  COMMAND fovea-pipeline export --snakemake slice-interpolation --input ${WORK}/head32.nrrd -o ${WORK}/foreign-workflow)
+set_tests_properties("bad input: pipeline-export-foreign-folder" PROPERTIES FIXTURES_REQUIRED "cli_input;head32")
+fovea_expect_failure(pipeline-export-to-a-file 2
+  "^fovea-pipeline: -o: .*/head32.nrrd is a file; give the workflow's folder \\(export writes FOLDER/workflow/Snakefile, FOLDER/config/...\\)$"
+  INPUT ${WORK}/head32.nrrd COMMAND fovea-pipeline export --snakemake slice-interpolation --input ${WORK}/head32.nrrd -o ${WORK}/head32.nrrd)
+set_tests_properties("bad input: pipeline-export-to-a-file" PROPERTIES FIXTURES_REQUIRED "cli_input;head32")
+fovea_expect_failure(pipeline-manifest-for-two-inputs 2 "^fovea-pipeline: --manifest: for one input \\(this run has 2 inputs\\)$"
+  OUTPUT ${WORK}/pipeline-two-manifests/m.json
+  COMMAND fovea-pipeline run slice-interpolation --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd
+          --input ${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd --set output_dir=${WORK}/pipeline-two-manifests
+          --manifest ${WORK}/pipeline-two-manifests/m.json)

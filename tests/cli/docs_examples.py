@@ -62,6 +62,7 @@ SKIP = [
     (r"^git\s", "needs the reader's own repository and its history (see old.nrrd in PLACEHOLDERS)"),
     (r"^tests/bench/run\b", "the benchmarks take minutes and build a PyPI venv; CI runs `tests/bench/run --smoke`"),
     (r"build/bench-venv/", "needs the Python environment that tests/bench/run creates"),
+    (r"(^|[\s/])snakemake\s|pip install", "needs Snakemake from PyPI (and a SLURM cluster for profiles/slurm); the tests 'pipeline: exported Snakemake workflow ...' run it"),
     (r"\bdicom/", "no DICOM series is bundled; tests/cli/dicom_series.py makes series with pydicom and checks them"),
 ]
 
