@@ -13,11 +13,11 @@ set -euo pipefail
 mode=$1 bin=$2 work=$3 specs=$4 data=$5 venv=$6
 here=$(cd "$(dirname "$0")" && pwd)
 fail() { echo "FAIL: $*"; exit 1; }
-packages=(snakemake)
-[ "$mode" = slurm ] && packages+=(snakemake-executor-plugin-slurm)
-if ! "$venv/bin/python" -c 'import snakemake' 2>/dev/null || { [ "$mode" = slurm ] && ! "$venv/bin/python" -c 'import snakemake_executor_plugin_slurm' 2>/dev/null; }; then
+# One environment for both modes (ctest runs them one at a time: RESOURCE_LOCK snakemake-venv).
+if ! "$venv/bin/python" -c 'import snakemake, snakemake_executor_plugin_slurm' 2>/dev/null; then
   python3 -m venv "$venv" || fail "python3 -m venv failed (Debian: python3-venv)"
-  "$venv/bin/pip" install -q "${packages[@]}" || fail "pip install ${packages[*]} failed (PyPI unreachable?)"
+  "$venv/bin/pip" install -q snakemake snakemake-executor-plugin-slurm ||
+    fail "pip install snakemake snakemake-executor-plugin-slurm failed (PyPI unreachable?)"
 fi
 snakemake=$venv/bin/snakemake
 
@@ -116,13 +116,17 @@ for line in open(sys.argv[3]):
     if not line.startswith("#") and not line.startswith("sample\t"):
         name, _, mem = line.rstrip("\n").split("\t")
         sheet[name] = int(mem)
-fovea = max(max(s.get("peak_rss_mib") or 0 for s in i["steps"]) for i in json.load(open(sys.argv[5]))["inputs"])
+# fovea-pipeline's own peak per sample (the repaired input is the chest CT's data, as a NRRD).
+peak = {i["stem"]: max(s.get("peak_rss_mib") or 0 for s in i["steps"]) for i in json.load(open(sys.argv[5]))["inputs"]}
+peak["truncated"] = peak["chest"]
 bad = 0
 done = [j for j in jobs if j[2] == "COMPLETED"]
-print(f"{len(jobs)} SLURM jobs, {len(done)} completed; fovea-pipeline's largest peak {fovea:.0f} MiB")
+print(f"{len(jobs)} SLURM jobs, {len(done)} completed")
 for job_id, req, state in done:
+    # A job is known by its request: the sample's mem_mb + the overhead (chest and truncated share one).
+    fovea = max(peak[name] for name, mem in sheet.items() if mem + overhead == round(mib(req)))
     held = snakemake.get(job_id, 0.0) + fovea
-    print(f"job {job_id}: --mem {req}, Snakemake steps' MaxRSS + fovea-pipeline's peak = {held:.0f} MiB")
+    print(f"job {job_id}: --mem {req}, Snakemake steps' MaxRSS {snakemake.get(job_id, 0.0):.0f} + fovea-pipeline's peak {fovea:.0f} = {held:.0f} MiB")
     if snakemake.get(job_id, 0.0) <= 0 or held > mib(req): bad += 1
 # --mem is Snakemake's mem_mb, which SLURM reads as MiB (so each request is ~5 % larger than meant).
 asked = sorted(round(mib(j[1])) for j in jobs)
