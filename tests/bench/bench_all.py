@@ -56,6 +56,9 @@ PARTS = {
                      "[benchmarks_io.md](benchmarks_io.md))"),
            "what": "volume IO (every tool's read and write): throughput per format and compression against SimpleITK, "
                    "nibabel and the memory-copy floor; the whole R5 job; peak memory"},
+    "cluster": {"script": "cluster_bench.py", "json": "cluster_results.json", "markdown": "benchmarks_cluster.md",
+                "runs": True, "what": "the Snakemake export at 100 to 10 000 inputs: export and snakemake --dry-run "
+                                      "against Snakemake's floor for as many jobs"},
 }
 
 
