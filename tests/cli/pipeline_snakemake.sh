@@ -31,7 +31,8 @@ printf 'NRRD0004\nthis is no header\n' > in/unreadable.nrrd
 spec=$specs/slice-interpolation.json
 good=(--input in/epi.nrrd --input in/chest.mha --input in/pd.nrrd)
 
-"$bin/fovea-pipeline" run "$spec" "${good[@]}" --set output_dir=direct --plan estimate --threads 1 --quiet --report direct.json
+# Jobs and the direct batch on the same 2 threads with the same FFTW planning: the same bits.
+"$bin/fovea-pipeline" run "$spec" "${good[@]}" --set output_dir=direct --plan estimate --threads 2 --quiet --report direct.json
 
 # Nothing is written when every input is rejected.
 set +e
@@ -46,7 +47,7 @@ grep -q 'every input was rejected; nothing written' none.err || fail "no 'nothin
 "$bin/fovea-pipeline" export --snakemake "$spec" --input in/epi.nrrd --set output_dir=engine -o one 2>/dev/null
 set +e
 "$bin/fovea-pipeline" export --snakemake "$spec" "${good[@]}" --input in/truncated.nrrd --input in/unreadable.nrrd \
-  --set output_dir=engine --plan estimate --threads-per-job 1 -o batch 2> export.err
+  --set output_dir=engine --plan estimate --threads-per-job 2 -o batch 2> export.err
 rc=$?
 set -e
 [ $rc -eq 1 ] || fail "export with a rejected input exited $rc, not 1: $(cat export.err)"
@@ -56,6 +57,7 @@ cmp -s one/workflow/Snakefile batch/workflow/Snakefile || fail "the Snakefile de
 [ "$(grep -cv '^#' batch/config/samples.tsv)" -eq 5 ] || fail "samples.tsv should have a header and 4 rows"
 grep -q 'unreadable' batch/config/samples.tsv && fail "the rejected input is in the sample sheet"
 grep -q '^in/unreadable.nrrd	' batch/config/rejected.tsv || fail "rejected.tsv does not list the unreadable input"
+grep -q '^threads_per_job: 2$' batch/config/config.yaml || fail "threads_per_job is not 2"
 grep -q '^epi	\.\./in/epi.nrrd	[1-9][0-9]*$' batch/config/samples.tsv || fail "no relative path and mem_mb for epi: $(cat batch/config/samples.tsv)"
 grep -q '"output_dir": "../engine"' batch/config/spec.json || fail "output_dir is not relative to the workflow folder"
 if grep -q "$work" batch/workflow/Snakefile batch/config/samples.tsv batch/config/spec.json; then fail "absolute paths in the workflow"; fi
@@ -96,7 +98,7 @@ if [ "$mode" = slurm ]; then
   # 1 s sampling misses a fovea-pipeline that runs for a fraction of a second), plus fovea-pipeline's own
   # peak for the input (the direct batch's report: the same chain on as many threads). On a cluster that
   # enforces --mem, no job of ours is killed for memory.
-  sacct -X -n -P -o JobID,ReqMem,State > ../jobs.txt
+  sacct -X -n -P -o JobID,ReqMem,State,ReqCPUS > ../jobs.txt
   sacct -n -P -o JobID,MaxRSS > ../steps.txt
   python3 - ../jobs.txt ../steps.txt config/samples.tsv config/config.yaml ../direct.json <<'PY' || fail "a job's memory exceeded its request, or its request is not its sample's"
 import json, sys
@@ -122,7 +124,9 @@ peak["truncated"] = peak["chest"]
 bad = 0
 done = [j for j in jobs if j[2] == "COMPLETED"]
 print(f"{len(jobs)} SLURM jobs, {len(done)} completed")
-for job_id, req, state in done:
+for job_id, req, state, cpus in done:
+    if cpus != "2":
+        print(f"job {job_id} asked for {cpus} CPUs, not --threads-per-job 2"); bad += 1
     # A job is known by its request: the sample's mem_mb + the overhead (chest and truncated share one).
     fovea = max(peak[name] for name, mem in sheet.items() if mem + overhead == round(mib(req)))
     held = snakemake.get(job_id, 0.0) + fovea
@@ -148,7 +152,7 @@ cp "$data/ct_chest_ctchest4.nrrd" ../in/truncated.nrrd
 before=$(stat -c %Y ../engine/epi_iso.nrrd)
 "${run[@]}" > ../run2.log 2>&1 || fail "the rerun failed: $(tail -20 ../run2.log)"
 [ "$(stat -c %Y ../engine/epi_iso.nrrd)" = "$before" ] || fail "the rerun redid a finished input"
-"$bin/fovea-pipeline" run "$spec" --input ../in/truncated.nrrd --set output_dir=../direct --plan estimate --threads 1 --quiet
+"$bin/fovea-pipeline" run "$spec" --input ../in/truncated.nrrd --set output_dir=../direct --plan estimate --threads 2 --quiet
 "$bin/fovea-volume-compare" ../engine/truncated_iso.nrrd ../direct/truncated_iso.nrrd --rtol 0 --atol 0 --ignore-metadata ||
   fail "the repaired input's output differs from the direct run's"
 "$snakemake" --dry-run 2>&1 | grep -q "Nothing to be done" || fail "snakemake would rerun finished inputs"
