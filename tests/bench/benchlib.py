@@ -197,3 +197,22 @@ def load_average():
         return [float(v) for v in open("/proc/loadavg").read().split()[:3]]
     except OSError:
         return None
+
+
+def part_arguments(doc, name, markdown_name, default_runs):
+    """The command line every benchmark part shares: --bin, --smoke, --runs, --out, --markdown, --work.
+    Returns (args, out_dir, markdown_path): smoke runs write into build/bench-smoke, full runs into docs/."""
+    import argparse
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--bin", default=os.path.join(ROOT, "build", "release", "bin"))
+    parser.add_argument("--smoke", action="store_true")
+    parser.add_argument("--runs", type=int)
+    parser.add_argument("--out")
+    parser.add_argument("--markdown")
+    parser.add_argument("--work", default=os.path.join(ROOT, "build", "bench-work", name))
+    args = parser.parse_args()
+    args.runs = args.runs or (1 if args.smoke else default_runs)
+    out_dir = args.out or (os.path.join(ROOT, "build", "bench-smoke") if args.smoke else os.path.join(ROOT, "docs", "benchmarks"))
+    md = args.markdown or (os.path.join(out_dir, markdown_name) if args.smoke else os.path.join(ROOT, "docs", markdown_name))
+    os.makedirs(out_dir, exist_ok=True)
+    return args, out_dir, md

@@ -11,7 +11,6 @@ the bookkeeping, not of the disk: every link's header is still opened and read.
 
 usage: build/bench-venv/bin/python tests/bench/cluster_bench.py --bin DIR [--runs N] [--smoke]
 """
-import argparse
 import json
 import os
 import shutil
@@ -98,21 +97,8 @@ def markdown(results, path):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--bin", default=os.path.join(benchlib.ROOT, "build", "release", "bin"))
-    parser.add_argument("--smoke", action="store_true")
-    parser.add_argument("--runs", type=int)
-    parser.add_argument("--out")
-    parser.add_argument("--markdown")
-    parser.add_argument("--work", default=os.path.join(benchlib.ROOT, "build", "bench-work", "cluster"))
-    args = parser.parse_args()
-    args.runs = args.runs or (1 if args.smoke else 3)
+    args, out_dir, md = benchlib.part_arguments(__doc__, "cluster", "benchmarks_cluster.md", default_runs=3)
     args.bin = os.path.abspath(args.bin)  # the commands run in the work folder
-    out_dir = args.out or (os.path.join(benchlib.ROOT, "build", "bench-smoke") if args.smoke
-                           else os.path.join(benchlib.ROOT, "docs", "benchmarks"))
-    md = args.markdown or (os.path.join(out_dir, "benchmarks_cluster.md") if args.smoke
-                           else os.path.join(benchlib.ROOT, "docs", "benchmarks_cluster.md"))
-    os.makedirs(out_dir, exist_ok=True)
     results = {"schema": SCHEMA, "mode": "smoke" if args.smoke else "full", "date": benchlib.now_iso(),
                "machine": benchlib.machine_info(),
                "versions": dict(benchlib.fovea_versions(args.bin, ["fovea-pipeline"]),

@@ -13,7 +13,6 @@ stage of fovea-volume-convert's --report (2 threads); SimpleITK: ReadImage / Wri
 
     build/bench-venv/bin/python tests/bench/io_bench.py --bin DIR [--runs N] [--smoke]
 """
-import argparse
 import json
 import os
 import statistics
@@ -301,18 +300,7 @@ def markdown(results, path, out_dir):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--bin", default=os.path.join(benchlib.ROOT, "build", "release", "bin"))
-    parser.add_argument("--smoke", action="store_true")
-    parser.add_argument("--runs", type=int)
-    parser.add_argument("--out")
-    parser.add_argument("--markdown")
-    parser.add_argument("--work", default=os.path.join(benchlib.ROOT, "build", "bench-work", "io"))
-    args = parser.parse_args()
-    args.runs = args.runs or (1 if args.smoke else 5)
-    out_dir = args.out or (os.path.join(benchlib.ROOT, "build", "bench-smoke") if args.smoke else os.path.join(benchlib.ROOT, "docs", "benchmarks"))
-    md = args.markdown or (os.path.join(out_dir, "benchmarks_io.md") if args.smoke else os.path.join(benchlib.ROOT, "docs", "benchmarks_io.md"))
-    os.makedirs(out_dir, exist_ok=True)
+    args, out_dir, md = benchlib.part_arguments(__doc__, "io", "benchmarks_io.md", default_runs=5)
     os.makedirs(args.work, exist_ok=True)
     import nibabel
     import SimpleITK
