@@ -139,8 +139,8 @@ double estimate_memory(const PipelineSpec& spec, const InputSource& input) {
             if (slot != spec.steps[i].from_slot && last[slot] > int(i)) others += bytes_of(slot);
         peak = std::max(peak, e.bytes + others);
     }
-    // The image writer, once loaded for a step's image output, stays loaded for the rest of the chain.
     peak += run_fixed_bytes;
+    // The image writer, once loaded for a step's image output, stays loaded for the rest of the chain.
     for (std::size_t i = 0; i < bound.size(); ++i)
         if (const double writer = io::image_writer_bytes(bound[i].step->planned_outputs(bound[i].save_path)); writer > 0.0)
             return peak + writer;
@@ -264,9 +264,10 @@ MemoryPlan plan_memory(const PipelineSpec& spec, int jobs, int threads, double m
     MemoryPlan plan;
     plan.estimate.assign(n, 0.0);
     plan.error.assign(n, "");
+    plan.threads.assign(n, 1);
     // Each worker also holds what this process holds before any data: the libraries.
     const double baseline = resident_memory_bytes();
-    double largest = 0.0;
+    double largest = 0.0;  // of the inputs that fit at all (on one thread)
     for (std::size_t i = 0; i < n; ++i) {
         try {
             plan.estimate[i] = baseline + estimate_memory(spec, spec.inputs[i]);
@@ -274,7 +275,10 @@ MemoryPlan plan_memory(const PipelineSpec& spec, int jobs, int threads, double m
             plan.error[i] = std::string("input: ") + e.what();
             continue;
         }
-        if (plan.estimate[i] <= max_memory) largest = std::max(largest, plan.estimate[i]);
+        if (plan.estimate[i] + thread_memory_bytes(1) > max_memory)
+            plan.error[i] = over_budget(plan.estimate[i] + thread_memory_bytes(1), max_memory);
+        else
+            largest = std::max(largest, plan.estimate[i]);
     }
     // Threads in total are divided among the workers: no more workers than threads. Workers x memory
     // stays under the budget even when every worker holds the largest input.
@@ -284,8 +288,11 @@ MemoryPlan plan_memory(const PipelineSpec& spec, int jobs, int threads, double m
     plan.threads_per_worker = std::max(1, threads / workers);
     for (std::size_t i = 0; i < n; ++i) {
         if (!plan.error[i].empty()) continue;
-        plan.estimate[i] += thread_memory_bytes(plan.threads_per_worker);
-        if (plan.estimate[i] > max_memory) plan.error[i] = over_budget(plan.estimate[i], max_memory);
+        // An input that fits on one thread but not on all of its worker's runs on as many as fit.
+        int t = plan.threads_per_worker;
+        while (t > 1 && plan.estimate[i] + thread_memory_bytes(t) > max_memory) --t;
+        plan.threads[i] = t;
+        plan.estimate[i] += thread_memory_bytes(t);
     }
     return plan;
 }
@@ -303,6 +310,7 @@ json resolved_plan(const PipelineSpec& spec, int jobs, int threads, double max_m
         else entry["phantom"] = bind_phantom(input, "inputs")->params().values_json();
         if (memory.estimate[k] > 0.0) entry["memory_estimate_mib"] = mib_rounded_up(memory.estimate[k]);
         if (!memory.error[k].empty()) entry["error"] = memory.error[k];
+        else entry["threads"] = memory.threads[k];
         const auto bound = bind_steps(spec, input);
         for (std::size_t i = 0; i < bound.size(); ++i) {
             const StepSpec& s = spec.steps[i];
@@ -394,6 +402,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                 announce(results[i], settings.run.quiet);
                 continue;
             }
+            run.threads = memory.threads[i];
             results[i] = run_input(spec, i, run);
             results[i]["memory_estimate_mib"] = mib_rounded_up(estimate[i]);
             announce(results[i], settings.run.quiet);
@@ -453,7 +462,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                 w.memory = estimate[w.index];
                 w.report = (scratch / ("input-" + std::to_string(w.index) + ".json")).string();
                 w.start = clock_type::now();
-                w.pid = spawn_worker(settings, spec, snapshot, w.index, threads, w.report);
+                w.pid = spawn_worker(settings, spec, snapshot, w.index, memory.threads[w.index], w.report);
                 in_use += w.memory;
                 running.push_back(w);
                 continue;

@@ -36,10 +36,12 @@ double thread_memory_bytes(int threads);
 std::string manifest_path(const PipelineSpec& spec, const InputSource& input);
 
 // How a batch fits its memory budget: each input's estimate (what this process holds, the chain's peak and
-// its worker's threads), why an input cannot run (empty if it can), the workers and their threads.
+// its threads), why an input cannot run (empty if it can), its threads (its worker's, fewer when only fewer
+// fit the budget), the workers and their threads.
 struct MemoryPlan {
     std::vector<double> estimate;
     std::vector<std::string> error;
+    std::vector<int> threads;
     int workers = 1;
     int threads_per_worker = 1;
 };

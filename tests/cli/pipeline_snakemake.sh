@@ -59,8 +59,17 @@ grep -q 'unreadable' batch/config/samples.tsv && fail "the rejected input is in 
 grep -q '^in/unreadable.nrrd	' batch/config/rejected.tsv || fail "rejected.tsv does not list the unreadable input"
 grep -q '^threads_per_job: 2$' batch/config/config.yaml || fail "threads_per_job is not 2"
 grep -q '^epi	\.\./in/epi.nrrd	[1-9][0-9]*$' batch/config/samples.tsv || fail "no relative path and mem_mb for epi: $(cat batch/config/samples.tsv)"
-grep -q '"output_dir": "../engine"' batch/config/spec.json || fail "output_dir is not relative to the workflow folder"
-if grep -q "$work" batch/workflow/Snakefile batch/config/samples.tsv batch/config/spec.json; then fail "absolute paths in the workflow"; fi
+grep -q '^run_from: "\.\."$' batch/config/config.yaml || fail "run_from is not the export's folder seen from the workflow"
+grep -q '"output_dir": "engine"' batch/config/spec.json || fail "output_dir is not kept as given (relative to run_from)"
+if grep -q "$work" batch/workflow/Snakefile batch/config/*; then fail "absolute paths of the work folder in the workflow"; fi
+# Names Snakemake cannot take are rejected at export, and the others go on.
+cp in/epi.nrrd 'in/{brace}.nrrd'
+set +e
+"$bin/fovea-pipeline" export --snakemake "$spec" --input 'in/{brace}.nrrd' --input in/epi.nrrd -o braces 2> braces.err
+rc=$?
+set -e
+[ $rc -eq 1 ] && grep -q 'rejected in/{brace}.nrrd: its path holds { or }' braces.err || fail "a { } name was not rejected: $(cat braces.err)"
+rm 'in/{brace}.nrrd'
 
 cd batch
 if [ "$mode" = slurm ]; then
@@ -96,11 +105,11 @@ if [ "$mode" = slurm ]; then
   # Every job asked for its sample's mem_mb plus the job overhead, and what it held at once fits in that:
   # the Snakemake of the job's batch script and the one of its job step (sacct's MaxRSS of the steps; its
   # 1 s sampling misses a fovea-pipeline that runs for a fraction of a second), plus fovea-pipeline's own
-  # peak for the input (the direct batch's report: the same chain on as many threads). On a cluster that
-  # enforces --mem, no job of ours is killed for memory.
+  # peak in that job (its --report, logs/SAMPLE.json). The cluster also kills a job whose sampled RSS
+  # exceeds its request (JobAcctGatherParams=OverMemoryKill; no cgroups in a container).
   sacct -X -n -P -o JobID,ReqMem,State,ReqCPUS > ../jobs.txt
   sacct -n -P -o JobID,MaxRSS > ../steps.txt
-  python3 - ../jobs.txt ../steps.txt config/samples.tsv config/config.yaml ../direct.json <<'PY' || fail "a job's memory exceeded its request, or its request is not its sample's"
+  python3 - ../jobs.txt ../steps.txt config/samples.tsv config/config.yaml logs <<'PY' || fail "a job's memory exceeded its request, or its request is not its sample's"
 import json, sys
 def mib(text):  # sacct sizes: 123K, 45M, 1.5G (binary units)
     if not text: return 0.0
@@ -118,9 +127,14 @@ for line in open(sys.argv[3]):
     if not line.startswith("#") and not line.startswith("sample\t"):
         name, _, mem = line.rstrip("\n").split("\t")
         sheet[name] = int(mem)
-# fovea-pipeline's own peak per sample (the repaired input is the chest CT's data, as a NRRD).
-peak = {i["stem"]: max(s.get("peak_rss_mib") or 0 for s in i["steps"]) for i in json.load(open(sys.argv[5]))["inputs"]}
-peak["truncated"] = peak["chest"]
+# fovea-pipeline's own peak in each sample's job, from the job's report.
+peak = {}
+for name in sheet:
+    try:
+        report = json.load(open(f"{sys.argv[5]}/{name}.json"))
+        peak[name] = max(s.get("peak_rss_mib") or 0 for s in report["inputs"][0]["steps"])
+    except (OSError, KeyError, ValueError):
+        peak[name] = None  # the failed job's report has no steps
 bad = 0
 done = [j for j in jobs if j[2] == "COMPLETED"]
 print(f"{len(jobs)} SLURM jobs, {len(done)} completed")
@@ -128,10 +142,10 @@ for job_id, req, state, cpus in done:
     if cpus != "2":
         print(f"job {job_id} asked for {cpus} CPUs, not --threads-per-job 2"); bad += 1
     # A job is known by its request: the sample's mem_mb + the overhead (chest and truncated share one).
-    fovea = max(peak[name] for name, mem in sheet.items() if mem + overhead == round(mib(req)))
+    fovea = max(peak[name] or 0 for name, mem in sheet.items() if mem + overhead == round(mib(req)))
     held = snakemake.get(job_id, 0.0) + fovea
     print(f"job {job_id}: --mem {req}, Snakemake steps' MaxRSS {snakemake.get(job_id, 0.0):.0f} + fovea-pipeline's peak {fovea:.0f} = {held:.0f} MiB")
-    if snakemake.get(job_id, 0.0) <= 0 or held > mib(req): bad += 1
+    if snakemake.get(job_id, 0.0) <= 0 or fovea <= 0 or held > mib(req): bad += 1
 # --mem is Snakemake's mem_mb, which SLURM reads as MiB (so each request is ~5 % larger than meant).
 asked = sorted(round(mib(j[1])) for j in jobs)
 wanted = sorted(m + overhead for m in sheet.values())
@@ -149,11 +163,32 @@ for stem in epi chest pd; do
 done
 # ... and after the repair it redoes only the repaired one.
 cp "$data/ct_chest_ctchest4.nrrd" ../in/truncated.nrrd
-before=$(stat -c %Y ../engine/epi_iso.nrrd)
+before=$(stat -c %.9Y ../engine/epi_iso.nrrd)
 "${run[@]}" > ../run2.log 2>&1 || fail "the rerun failed: $(tail -20 ../run2.log)"
-[ "$(stat -c %Y ../engine/epi_iso.nrrd)" = "$before" ] || fail "the rerun redid a finished input"
+[ "$(stat -c %.9Y ../engine/epi_iso.nrrd)" = "$before" ] || fail "the rerun redid a finished input"
 "$bin/fovea-pipeline" run "$spec" --input ../in/truncated.nrrd --set output_dir=../direct --plan estimate --threads 2 --quiet
 "$bin/fovea-volume-compare" ../engine/truncated_iso.nrrd ../direct/truncated_iso.nrrd --rtol 0 --atol 0 --ignore-metadata ||
   fail "the repaired input's output differs from the direct run's"
 "$snakemake" --dry-run 2>&1 | grep -q "Nothing to be done" || fail "snakemake would rerun finished inputs"
+if [ "$mode" = local ]; then
+  # Relative paths in vars mean what they meant where the export was made (the jobs run there): the
+  # README's registration example, compared with the direct run.
+  cd "$work"
+  cp "$specs/data/example-rigid.tfm" reg.tfm
+  reg=(--input in/epi.nrrd --set vars.transform=reg.tfm --set vars.reference=in/epi.nrrd --plan estimate)
+  "$bin/fovea-pipeline" run registration-resampling "${reg[@]}" --set output_dir=reg-direct --threads 2 --quiet
+  "$bin/fovea-pipeline" export --snakemake registration-resampling "${reg[@]}" --set output_dir=reg-engine --threads-per-job 2 -o reg-batch 2>/dev/null
+  (cd reg-batch && "$snakemake" --cores 2 --quiet > ../reg.log 2>&1) || fail "the registration workflow failed: $(tail -20 reg.log)"
+  n=0
+  for out in reg-direct/*.nrrd; do
+    "$bin/fovea-volume-compare" "reg-engine/${out#reg-direct/}" "$out" --rtol 0 --atol 0 --ignore-metadata || fail "$out differs"
+    n=$((n + 1))
+  done
+  [ $n -ge 1 ] || fail "the registration pipeline wrote no volume"
+  # A generated input (the shipped X-ray preview's head phantom) runs as a job too.
+  "$bin/fovea-pipeline" export --snakemake xray-preview --set output_dir=xray --plan estimate -o xray-batch 2>/dev/null
+  grep -q '^phantom-head	phantom:0	' xray-batch/config/samples.tsv || fail "no phantom row: $(cat xray-batch/config/samples.tsv)"
+  (cd xray-batch && "$snakemake" --cores 2 --quiet > ../xray.log 2>&1) || fail "the phantom workflow failed: $(tail -20 xray.log)"
+  [ -s xray/phantom-head_frontal.png ] && [ -s xray/.fovea-pipeline/jobs/phantom-head.json ] || fail "the phantom job wrote no preview"
+fi
 echo "pipeline snakemake export ($mode): ok"

@@ -500,6 +500,7 @@ AccountingStorageEnforce=associations
 # sample every second so sacct's MaxRSS sees short jobs
 JobAcctGatherType=jobacct_gather/linux
 JobAcctGatherFrequency=1
+JobAcctGatherParams=OverMemoryKill
 NodeName=$host NodeAddr=127.0.0.1 NodeHostname=$host$hw State=UNKNOWN
 PartitionName=$partition Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
