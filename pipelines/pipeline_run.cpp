@@ -275,10 +275,12 @@ MemoryPlan plan_memory(const PipelineSpec& spec, int jobs, int threads, double m
             plan.error[i] = std::string("input: ") + e.what();
             continue;
         }
-        if (plan.estimate[i] + thread_memory_bytes(1) > max_memory)
-            plan.error[i] = over_budget(plan.estimate[i] + thread_memory_bytes(1), max_memory);
-        else
+        if (plan.estimate[i] + thread_memory_bytes(1) > max_memory) {
+            plan.estimate[i] += thread_memory_bytes(1);  // what the refusal says
+            plan.error[i] = over_budget(plan.estimate[i], max_memory);
+        } else {
             largest = std::max(largest, plan.estimate[i]);
+        }
     }
     // Threads in total are divided among the workers: no more workers than threads. Workers x memory
     // stays under the budget even when every worker holds the largest input.
