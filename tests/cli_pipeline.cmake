@@ -63,7 +63,7 @@ set_tests_properties("pipeline: --dry-run refuses an input over --max-memory as 
 # The memory estimate (batch workers, an exported job's mem_mb) bounds each run's measured peak (issue 23).
 # Not under the sanitizers, whose shadow memory is no part of what fovea's own runs hold.
 if(NOT FOVEA_SANITIZE)
-  fovea_python_check("pipeline: the memory estimate bounds the measured peak RSS (real volumes, 1 and 4 threads)"
+  fovea_python_check("pipeline: the memory estimate bounds the measured peak RSS (real volumes, 1 and 8 threads)"
                      pipeline_memory_bound.py ${WORK}/pipeline-memory-bound "cli;realdata")
 endif()
 # Counts agree with their nouns (issue 22 item 6): one output is "1 output".

@@ -6,7 +6,8 @@ usage: pipeline_memory_bound.py BIN DATA_DIR WORK
 The estimate decides how many workers a batch starts and is what an exported workflow asks a cluster for
 (Snakemake's mem_mb, SLURM's --mem): a cluster kills a job that exceeds its request, so an estimate below the
 real peak is a failed job. Every bundled real volume and a tiny phantom (where the fixed costs dominate) go
-through the two shipped pipelines on 1 and 4 threads; each run's peak RSS (getrusage, in its own report) must
+through the two shipped pipelines on 1 and 8 threads (8 on any machine: the per-thread allowance is what the
+second count tests); each run's peak RSS (getrusage, in its own report) must
 stay at or below its memory_estimate_mib. The assertion is an inequality on one process's own measurement,
 not a timing: it does not depend on the machine's load.
 """
@@ -26,7 +27,7 @@ check(len(volumes) >= 5, f"{len(volumes)} volumes to run")
 worst = 0.0
 for spec in ("slice-interpolation", "xray-preview"):
     for volume in volumes:
-        for threads in (1, 4):
+        for threads in (1, 8):
             r = run("fovea-pipeline", "run", spec, "--input", volume, "--set", "output_dir=" + os.path.join(WORK, "out"),
                     "--threads", str(threads), "--force", "--quiet", "--report", "-")
             name = f"{spec} {os.path.basename(volume)} --threads {threads}"
