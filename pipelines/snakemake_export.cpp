@@ -126,12 +126,12 @@ constexpr const char* job_overhead_note = "two Snakemake processes, measured 271
 // YAML accepts JSON's double-quoted strings.
 std::string yaml_string(const std::string& s) { return json(s).dump(); }
 
-// The spec as the jobs run it: overrides applied, the output folder as seen from the workflow, no
+// The spec as the jobs run it (from run_from, so its relative paths stay as given): overrides applied, no
 // file inputs (each job names its own), the generated ones kept (a job names them by index).
-nlohmann::ordered_json resolved_spec(const PipelineSpec& spec, const std::string& output_dir, const std::vector<const InputSource*>& phantoms) {
+nlohmann::ordered_json resolved_spec(const PipelineSpec& spec, const std::vector<const InputSource*>& phantoms) {
     nlohmann::ordered_json out{{"pipeline", spec.name}};
     if (!spec.description.empty()) out["description"] = spec.description;
-    out["output_dir"] = output_dir;
+    out["output_dir"] = spec.output_dir;
     if (!spec.vars.empty()) out["vars"] = spec.vars;
     if (!phantoms.empty()) {
         out["inputs"] = nlohmann::ordered_json::array();
@@ -151,7 +151,17 @@ std::string first_line(const fs::path& file) {
     return text.substr(0, text.find('\n'));
 }
 
-bool valid_utf8(const std::string& text);
+bool valid_utf8(const std::string& text) {
+    for (std::size_t i = 0; i < text.size();) {
+        const auto c = static_cast<unsigned char>(text[i]);
+        const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+        if (n == 0 || i + n > text.size()) return false;
+        for (std::size_t k = 1; k < n; ++k)
+            if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
+        i += n;
+    }
+    return true;
+}
 
 // A re-export may replace what an earlier export wrote, and nothing else: the files that carry the mark
 // must carry it, and the others (spec.json, rejected.tsv) may only be there beside a marked Snakefile.
@@ -171,22 +181,11 @@ void check_folder(const fs::path& folder) {
         if (fs::exists(unmarked, ec) && !ours) refuse(unmarked);
 }
 
-bool valid_utf8(const std::string& text) {
-    for (std::size_t i = 0; i < text.size();) {
-        const auto c = static_cast<unsigned char>(text[i]);
-        const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
-        if (n == 0 || i + n > text.size()) return false;
-        for (std::size_t k = 1; k < n; ++k)
-            if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
-        i += n;
-    }
-    return true;
-}
-
 // For the rejected list: a name that was rejected for its characters must not break the file.
 std::string printable(const std::string& text) {
+    const bool utf8 = valid_utf8(text);
     std::string out;
-    for (char c : text) out += (c == '\t' || c == '\n' || c == '\r') ? ' ' : (static_cast<unsigned char>(c) >= 0x80 && !valid_utf8(text)) ? '?' : c;
+    for (char c : text) out += (c == '\t' || c == '\n' || c == '\r') ? ' ' : (!utf8 && static_cast<unsigned char>(c) >= 0x80) ? '?' : c;
     return out;
 }
 
@@ -289,7 +288,7 @@ SnakemakeExport export_snakemake(const PipelineSpec& spec, const SnakemakeSettin
     config += "job_overhead_mb: " + std::to_string(job_overhead_mb) + "\n";
     config += "plan: " + yaml_string(settings.plan) + "  # FFTW planning: auto, estimate or measure\n";
 
-    files::write_text_atomic(folder / "config" / "spec.json", resolved_spec(spec, spec.output_dir, phantoms).dump(2) + "\n", true);
+    files::write_text_atomic(folder / "config" / "spec.json", resolved_spec(spec, phantoms).dump(2) + "\n", true);
     files::write_text_atomic(folder / "config" / "config.yaml", config, true);
     files::write_text_atomic(folder / "config" / "samples.tsv", header + sheet, true);
     const fs::path rejected = folder / "config" / "rejected.tsv";

@@ -31,7 +31,8 @@ struct SnakemakeExport {
 // write, and writes nothing when every input is rejected.
 SnakemakeExport export_snakemake(const PipelineSpec& spec, const SnakemakeSettings& settings);
 
-// The path as a job sees it from `workdir` (canonical): absolute paths stay absolute, relative ones are rebased.
+// The path as Snakemake sees it from the workflow folder `workdir` (canonical): absolute paths stay absolute,
+// relative ones are rebased (the folder part resolved, so `link/..` is physical; the file itself not).
 std::string path_from_workdir(const std::string& path, const std::string& workdir);
 
 }  // namespace fovea::pipeline
