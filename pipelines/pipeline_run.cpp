@@ -492,7 +492,7 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                  {"spec_hash", spec.hash},
                  {"fovea_version", version},
                  {"workers", workers},
-                 {"threads_per_worker", workers == 1 ? settings.threads : threads},
+                 {"threads_per_worker", threads},  // settings.threads when one worker
                  {"max_memory_mib", std::round(settings.max_memory / (1024.0 * 1024.0))},
                  {"inputs", results}};
     std::size_t failed = 0;

@@ -28,7 +28,7 @@ def timed(command, cwd):
     start = time.perf_counter()
     proc = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
     seconds = time.perf_counter() - start
-    if proc.returncode not in (0,):
+    if proc.returncode != 0:
         sys.exit(f"bench: cluster: {' '.join(command)} exited {proc.returncode}: {proc.stderr.strip()[-500:]}")
     return seconds
 
