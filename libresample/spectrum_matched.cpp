@@ -181,7 +181,11 @@ AxisPeriodogram measure_axis_periodogram(const Volume& v, int axis, fft::PlanCac
 double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double step, double width, const PowerSpectrum& p) {
     const double band = 0.5 / step;
     double sum = 0.0, sum_sq = 0.0, count = 0.0;
-    for (std::size_t k = 1; k < axis.power.size(); ++k) {
+    // From bin 2: bins 0 and 1 lie in the Hann window's main lobe around 0, where each beam's mean (a real
+    // scan's largest component by far) leaks in with a quarter of its power. On a short axis (under 40 slices)
+    // bin 1 is past 0.05 and read as the object's: it made point samples of a 1 mm MR template at 6 and 8 mm
+    // look like thick slices (docs/methods.md 4.2).
+    for (std::size_t k = 2; k < axis.power.size(); ++k) {
         const double f = double(k) / double(axis.length);
         if (!(f > 0.05 && f < 0.48 && axis.power[k] > 0.0)) continue;
         const double predicted = aliased_power(f, spacing_mm, band, width, p);

@@ -70,8 +70,8 @@ AxisPeriodogram measure_axis_periodogram(const Volume& v, int axis, fft::PlanCac
                                          std::size_t max_samples = std::size_t(1) << 20);
 
 // How far the model is from the axis' own spectrum for a box profile `width` input samples wide: the variance of
-// log(measured / predicted) over 0.05 < f < 0.48 cycles per sample, predicted = sum_j P(f + j) B(f + j)^2 over the
-// output band. Infinite with fewer than 2 usable bins.
+// log(measured / predicted) over 0.05 < f < 0.48 cycles per sample and bins from 2 (past the window's main lobe
+// around 0), predicted = sum_j P(f + j) B(f + j)^2 over the output band. Infinite with fewer than 2 usable bins.
 double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double step, double width, const PowerSpectrum& p);
 
 // Above this misfit the spectrum measured along the finer axes does not describe the magnified one, and --method

@@ -66,6 +66,29 @@ ResampleGrid magnify_z(const Geometry& g, double factor) {
     return plan_output_grid(g, r);
 }
 
+// An isotropic random field on a 1 mm grid, x fastest: a sum of 300 plane waves with random directions and phases,
+// amplitude falling as |f|^-1.5.
+std::vector<double> isotropic_field(std::size_t nx, std::size_t ny, std::size_t nz) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    struct Wave {
+        double fx, fy, fz, phase, amplitude;
+    };
+    std::vector<Wave> waves;
+    for (int w = 0; w < 300; ++w) {
+        const double f = 0.02 + 0.46 * uni(rng), cz = 2.0 * uni(rng) - 1.0, az = 2.0 * pi * uni(rng);
+        const double r = std::sqrt(1.0 - cz * cz);
+        waves.push_back({f * r * std::cos(az), f * r * std::sin(az), f * cz, 2.0 * pi * uni(rng), std::pow(f, -1.5)});
+    }
+    std::vector<double> fine(nx * ny * nz, 0.0);
+    for (const Wave& w : waves)
+        for (std::size_t z = 0; z < nz; ++z)
+            for (std::size_t y = 0; y < ny; ++y)
+                for (std::size_t x = 0; x < nx; ++x)
+                    fine[(z * ny + y) * nx + x] += w.amplitude * std::cos(2.0 * pi * (w.fx * x + w.fy * y + w.fz * z) + w.phase);
+    return fine;
+}
+
 }  // namespace
 
 TEST_CASE("the spectrum-matched filter is the sinc interpolator for band-limited point samples", "[resample][auto]") {
@@ -137,23 +160,7 @@ TEST_CASE("the slice profile estimate finds point samples and box slices of a sy
     // as |f|^-1.5), sampled every 4 mm along z as points, or as 4 mm box slices (the average of the 4 thin slices
     // around each, half weights on the two end ones).
     const std::size_t nx = 48, ny = 48, nz = 192, k = 4;
-    std::mt19937 rng(7);
-    std::uniform_real_distribution<double> uni(0.0, 1.0);
-    struct Wave {
-        double fx, fy, fz, phase, amplitude;
-    };
-    std::vector<Wave> waves;
-    for (int w = 0; w < 300; ++w) {
-        const double f = 0.02 + 0.46 * uni(rng), cz = 2.0 * uni(rng) - 1.0, az = 2.0 * pi * uni(rng);
-        const double r = std::sqrt(1.0 - cz * cz);
-        waves.push_back({f * r * std::cos(az), f * r * std::sin(az), f * cz, 2.0 * pi * uni(rng), std::pow(f, -1.5)});
-    }
-    std::vector<double> fine(nx * ny * nz, 0.0);
-    for (const Wave& w : waves)
-        for (std::size_t z = 0; z < nz; ++z)
-            for (std::size_t y = 0; y < ny; ++y)
-                for (std::size_t x = 0; x < nx; ++x)
-                    fine[(z * ny + y) * nx + x] += w.amplitude * std::cos(2.0 * pi * (w.fx * x + w.fy * y + w.fz * z) + w.phase);
+    const std::vector<double> fine = isotropic_field(nx, ny, nz);
     Geometry g;
     g.size = {nx, ny, nz / k};
     g.spacing = {1.0, 1.0, double(k)};
@@ -192,6 +199,37 @@ TEST_CASE("the slice profile estimate finds point samples and box slices of a sy
     CHECK(te.width >= 0.7);
     CHECK(te.width <= 1.3);
     CHECK(te.width - pe.width >= 0.5);
+}
+
+TEST_CASE("the slice profile estimate does not take an object's extent on a short axis for a slice profile", "[resample][auto]") {
+    // Point samples every 8 mm (13 slices) of the isotropic field plus a smooth envelope 20 times its RMS, as a head
+    // sits in its field of view. Bin 1 of a 13-slice periodogram lies in the Hann window's main lobe around 0, where
+    // each beam's mean leaks in; read as the object's spectrum it made these point samples look 0.4 samples thick
+    // (and 1.35 with the envelope 50 times the RMS).
+    const std::size_t nx = 48, ny = 48, nz = 104, k = 8;
+    const std::vector<double> fine = isotropic_field(nx, ny, nz);
+    double sum_sq = 0.0;
+    for (double v : fine) sum_sq += v * v;
+    const double rms = std::sqrt(sum_sq / double(fine.size()));
+    for (double amplitude : {20.0, 50.0}) {
+        Geometry g;
+        g.size = {nx, ny, nz / k};
+        g.spacing = {1.0, 1.0, double(k)};
+        Volume point(g);
+        for (std::size_t c = 0; c < nz / k; ++c)
+            for (std::size_t y = 0; y < ny; ++y)
+                for (std::size_t x = 0; x < nx; ++x) {
+                    const double z = double(c * k), ex = (double(x) - 24.0) / 18.0, ey = (double(y) - 24.0) / 18.0,
+                                 ez = (z - 52.0) / 40.0;
+                    point.samples[(c * ny + y) * nx + x] = float(fine[((c * k) * ny + y) * nx + x] +
+                                                                 amplitude * rms * std::exp(-(ex * ex + ey * ey + ez * ez)));
+                }
+        fft::PlanCache plans(1);
+        const PowerSpectrum p = measure_power_spectrum(point, {0, 1}, plans);
+        const ProfileEstimate e = estimate_slice_width(measure_axis_periodogram(point, 2, plans), double(k), 1.0 / double(k), p);
+        INFO("envelope " << amplitude << " x RMS: estimated " << e.width << " samples");
+        CHECK(e.width <= 0.25);
+    }
 }
 
 TEST_CASE("the choice of auto is deterministic", "[resample][auto]") {
