@@ -76,8 +76,8 @@ double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double st
 
 // Above this misfit the spectrum measured along the finer axes does not describe the magnified one, and --method
 // auto falls back to sinc: a log-ratio RMS of 0.63, the predicted spectrum off by a factor of about 1.9 on average.
-// On R6's 60 real cases the misfit at the thickness used is 0.008 to 0.199 (any candidate's at most 0.33); on R5
-// (cosines at other frequencies in-plane than through-plane) it is 15.9, on a 16-slice version of it 0.69.
+// On R6's 60 real cases the misfit at the thickness used is 0.008 to 0.23; on R5
+// (cosines at other frequencies in-plane than through-plane) it is 15.9, on a 16-slice version of it 11.3.
 constexpr double spectrum_model_misfit_limit = 0.4;
 
 // The filter's smallest response over 0 <= f <= 1/4 cycle per input sample (half the input's Nyquist frequency).
