@@ -3,6 +3,7 @@
 // fovea's tools in memory, for one input or a batch over parallel workers;
 // exports a batch as a Snakemake workflow; prints the spec schema.
 #include <signal.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -223,10 +224,22 @@ int main(int argc, char** argv) {
             if (spec.inputs.size() != 1) throw UsageError("--manifest: for one input (this run has " + counted(spec.inputs.size(), "input") + ")");
             std::vector<std::string> keep = protected_paths(spec);
             keep.pop_back();  // the input's usual manifest: this one replaces it
+            // Its folder is made when the manifest is written, the run's last act, so a refused or failed run
+            // leaves nothing behind; here only what would stop that write is checked.
             const fs::path folder = fs::path(manifest).parent_path();
             std::error_code ec;
-            if (!folder.empty()) fs::create_directories(folder, ec);
-            files::check_output_path(manifest, keep);
+            if (folder.empty() || fs::exists(folder, ec)) {
+                files::check_output_path(manifest, keep);
+            } else {
+                fs::path existing = folder;
+                while (existing.has_parent_path() && existing != existing.parent_path() && !fs::exists(existing, ec))
+                    existing = existing.parent_path();
+                if (existing.empty() || !fs::exists(existing, ec)) existing = ".";
+                if (!fs::is_directory(existing, ec))
+                    throw InputError(manifest, "its folder cannot be made: " + existing.string() + " is a file");
+                if (access(existing.c_str(), W_OK) != 0)
+                    throw InputError(manifest, "its folder cannot be made: " + existing.string() + " is not writable");
+            }
         }
         prepare_outputs(spec);
         if (!worker_report.empty()) {

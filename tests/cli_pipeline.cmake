@@ -157,3 +157,16 @@ fovea_expect_failure(pipeline-manifest-for-two-inputs 2 "^fovea-pipeline: --mani
   COMMAND fovea-pipeline run slice-interpolation --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd
           --input ${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd --set output_dir=${WORK}/pipeline-two-manifests
           --manifest ${WORK}/pipeline-two-manifests/m.json)
+# --manifest makes its folder only when it writes the manifest: a failed run leaves no folder behind, and a folder
+# that cannot be made is refused before the run.
+fovea_expect_failure(pipeline-manifest-failed-run-makes-no-folder 1
+  "^fovea-pipeline: failed .*/truncated.nrrd: input: .*/truncated.nrrd: truncated sample data: 10 of 256 bytes$"
+  INPUT ${BAD}/truncated.nrrd OUTPUT ${WORK}/pipeline-manifest-failed/jobs
+  COMMAND fovea-pipeline run slice-interpolation --input ${BAD}/truncated.nrrd
+          --set output_dir=${WORK}/pipeline-manifest-failed/out --manifest ${WORK}/pipeline-manifest-failed/jobs/sub/m.json)
+file(WRITE ${WORK}/pipeline-manifest-under-a-file "not a folder\n")
+fovea_expect_failure(pipeline-manifest-folder-under-a-file 1
+  "^fovea-pipeline: .*/pipeline-manifest-under-a-file/sub/m.json: its folder cannot be made: .*/pipeline-manifest-under-a-file is a file$"
+  INPUT ${WORK}/pipeline-manifest-under-a-file
+  COMMAND fovea-pipeline run slice-interpolation --input ${FOVEA_TEST_DATA}/mr_epi_oblique_aniso_vox.nrrd
+          --set output_dir=${WORK}/pipeline-manifest-under-a-file-out --manifest ${WORK}/pipeline-manifest-under-a-file/sub/m.json)
