@@ -150,7 +150,7 @@ for job_id, req, state, cpus in done:
 asked = sorted(round(mib(j[1])) for j in jobs)
 wanted = sorted(m + overhead for m in sheet.values())
 print("requested", asked, "sample sheet + overhead", wanted)
-if not set(asked) <= set(wanted) or len(done) < 3: bad += 1
+if asked != wanted or len(done) < 3: bad += 1  # one job per sample, each asking its own
 sys.exit(1 if bad else 0)
 PY
 fi
