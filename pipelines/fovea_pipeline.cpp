@@ -231,10 +231,9 @@ int main(int argc, char** argv) {
             if (folder.empty() || fs::exists(folder, ec)) {
                 files::check_output_path(manifest, keep);
             } else {
-                fs::path existing = folder;
-                while (existing.has_parent_path() && existing != existing.parent_path() && !fs::exists(existing, ec))
-                    existing = existing.parent_path();
-                if (existing.empty() || !fs::exists(existing, ec)) existing = ".";
+                fs::path existing = folder;  // its nearest existing ancestor
+                while (!existing.empty() && !fs::exists(existing, ec)) existing = existing.parent_path();
+                if (existing.empty()) existing = ".";
                 if (!fs::is_directory(existing, ec))
                     throw InputError(manifest, "its folder cannot be made: " + existing.string() + " is a file");
                 if (access(existing.c_str(), W_OK) != 0)
