@@ -16,9 +16,12 @@ pattern='^fovea-pipeline: failed phantom head: estimated peak memory ([0-9]+) Mi
 dry_mib=${BASH_REMATCH[1]}
 [[ "$real" =~ $pattern ]] || fail "the run said: $real"
 real_mib=${BASH_REMATCH[1]}
-# The two processes hold about the same when they estimate (the libraries): within 3 MiB.
+# The two processes hold about the same when they estimate (the libraries): within 3 MiB, or 2 % of the estimate
+# where that is more (under AddressSanitizer, whose shadow pages and quarantine make what a process holds vary
+# by a few MiB between runs: 422 against 426 MiB once).
 diff=$(( dry_mib > real_mib ? dry_mib - real_mib : real_mib - dry_mib ))
-[ "$diff" -le 3 ] || fail "dry run estimates $dry_mib MiB, the run $real_mib MiB"
+tolerance=$(( dry_mib / 50 > 3 ? dry_mib / 50 : 3 ))
+[ "$diff" -le "$tolerance" ] || fail "dry run estimates $dry_mib MiB, the run $real_mib MiB (more than $tolerance apart)"
 grep -q "\"memory_estimate_mib\": $dry_mib" "$work/plan.json" || fail "the plan's memory_estimate_mib is not $dry_mib"
 [ ! -e "$work/out" ] || [ -z "$(ls -A "$work/out" | grep -v '^.fovea-pipeline$')" ] || fail "outputs were written"
 echo "dry run and run both refuse at $dry_mib / $real_mib MiB"
