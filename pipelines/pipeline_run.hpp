@@ -2,6 +2,7 @@
 #pragma once
 // Running a spec: one input through its chain of steps in memory, and a batch
 // of inputs over parallel worker processes within a memory budget.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,11 @@ struct RunSettings {
 
 // Before any work: makes the output folders and runs every step's checks for
 // every input (paths, formats, option combinations); UsageError at the first problem.
-void prepare_outputs(const PipelineSpec& spec);
+// Returns the folders it made, for remove_empty_folders after the run.
+std::vector<std::filesystem::path> prepare_outputs(const PipelineSpec& spec);
+
+// Removes those of `folders` that are empty (deepest first): a run that failed leaves no folder behind.
+void remove_empty_folders(const std::vector<std::filesystem::path>& folders);
 
 // Status, outputs, time, error and the steps' tool reports of one input.
 nlohmann::json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& settings);
