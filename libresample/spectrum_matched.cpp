@@ -178,9 +178,17 @@ AxisPeriodogram measure_axis_periodogram(const Volume& v, int axis, fft::PlanCac
     return out;
 }
 
-double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double step, double width, const PowerSpectrum& p) {
+namespace {
+
+struct Misfit {
+    double variance = std::numeric_limits<double>::infinity();
+    std::size_t bins = 0;
+};
+
+Misfit log_ratio_misfit(const AxisPeriodogram& axis, double spacing_mm, double step, double width, const PowerSpectrum& p) {
     const double band = 0.5 / step;
-    double sum = 0.0, sum_sq = 0.0, count = 0.0;
+    double sum = 0.0, sum_sq = 0.0;
+    Misfit out;
     // From bin 2: bins 0 and 1 lie in the Hann window's main lobe around 0, where each beam's mean (a real
     // scan's largest component by far) leaks in with a quarter of its power. On a short axis (under 40 slices)
     // bin 1 is past 0.05 and read as the object's: it made point samples of a 1 mm MR template at 6 and 8 mm
@@ -191,11 +199,18 @@ double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double st
         const double predicted = aliased_power(f, spacing_mm, band, width, p);
         if (!(predicted > 0.0)) continue;
         const double r = std::log(axis.power[k]) - std::log(predicted);
-        sum += r, sum_sq += r * r, count += 1.0;
+        sum += r, sum_sq += r * r, ++out.bins;
     }
-    if (count < 2.0) return std::numeric_limits<double>::infinity();
-    const double mean = sum / count;
-    return std::max(0.0, sum_sq / count - mean * mean);
+    if (out.bins < 2) return out;
+    const double mean = sum / double(out.bins);
+    out.variance = std::max(0.0, sum_sq / double(out.bins) - mean * mean);
+    return out;
+}
+
+}  // namespace
+
+double spectrum_misfit(const AxisPeriodogram& axis, double spacing_mm, double step, double width, const PowerSpectrum& p) {
+    return log_ratio_misfit(axis, spacing_mm, step, width, p).variance;
 }
 
 double predicted_relative_mse(const std::function<double(double)>& response, double spacing_mm, double step,
@@ -218,11 +233,23 @@ ProfileEstimate estimate_slice_width(const AxisPeriodogram& axis, double spacing
     ProfileEstimate out;
     double best = std::numeric_limits<double>::infinity();
     for (int c = 0; c <= 30; ++c) {
-        const double width = 0.05 * c;
-        const double misfit = spectrum_misfit(axis, spacing_mm, step, width, p);
+        const double width = double(c) / 20.0;
+        const Misfit m = log_ratio_misfit(axis, spacing_mm, step, width, p);
         out.widths.push_back(width);
-        out.misfit.push_back(misfit);
-        if (misfit < best) best = misfit, out.width = width;
+        out.misfit.push_back(m.variance);
+        out.bins = std::max(out.bins, m.bins);
+        if (m.variance < best) best = m.variance, out.width = width;
+    }
+    // A likelihood-ratio bound, as if the bins' log ratios were independent Gaussian errors of unknown variance:
+    // (bins / 2) ln(misfit / least) <= 1.92, half the 95 % point of chi-square with one degree of freedom.
+    out.plausible_low = out.plausible_high = out.width;
+    if (std::isfinite(best) && out.bins > 0) {
+        const double bound = best * std::exp(2.0 * 1.92 / double(out.bins));
+        for (std::size_t c = 0; c < out.widths.size(); ++c)
+            if (out.misfit[c] <= bound) {
+                out.plausible_low = std::min(out.plausible_low, out.widths[c]);
+                out.plausible_high = std::max(out.plausible_high, out.widths[c]);
+            }
     }
     return out;
 }

@@ -97,9 +97,16 @@ double predicted_relative_mse(const std::function<double(double)>& response, dou
 
 // The slice profile's width from the axis' own spectrum: the box width (in input samples, 0 to 1.5 in steps of
 // 0.05) of least spectrum_misfit. Deterministic.
+// plausible_low..high: the candidates that fit about as well, by a likelihood-ratio bound that treats the bins'
+// log ratios as independent errors. It understates the uncertainty (the Hann window correlates neighbouring bins,
+// and the estimate's bias towards thin profiles on thick slices is not in it), so it is a warning sign, not a
+// confidence interval: on R6 it spans 0.4 samples or less on every axis of 50 or more slices, 0.45 to 1 on most
+// shorter ones (docs/methods.md 4.2).
 struct ProfileEstimate {
     double width = 0.0;                 // input samples
     std::vector<double> widths, misfit; // every candidate
+    std::size_t bins = 0;               // of the axis' periodogram that the misfit compares
+    double plausible_low = 0.0, plausible_high = 0.0;
 };
 ProfileEstimate estimate_slice_width(const AxisPeriodogram& axis, double spacing_mm, double step, const PowerSpectrum& p);
 

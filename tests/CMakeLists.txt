@@ -23,7 +23,7 @@ add_executable(fovea_unit_tests
   test_wavelets.cpp
   test_stability_zones.cpp
 )
-target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli Catch2::Catch2WithMain)
+target_link_libraries(fovea_unit_tests PRIVATE fovea_fvr fovea_cli fovea_spectrum_choice Catch2::Catch2WithMain)
 target_compile_definitions(fovea_unit_tests PRIVATE FOVEA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(fovea_unit_tests TEST_PREFIX "unit: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS unit)
 

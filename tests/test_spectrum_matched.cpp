@@ -4,12 +4,16 @@
 // known slice profile, and is deterministic.
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <cmath>
+#include <optional>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "libresample/separable_resample.hpp"
 #include "libresample/spectrum_matched.hpp"
+#include "tools/spectrum_model_choice.hpp"
 
 using namespace fovea;
 
@@ -87,6 +91,40 @@ std::vector<double> isotropic_field(std::size_t nx, std::size_t ny, std::size_t 
                 for (std::size_t x = 0; x < nx; ++x)
                     fine[(z * ny + y) * nx + x] += w.amplitude * std::cos(2.0 * pi * (w.fx * x + w.fy * y + w.fz * z) + w.phase);
     return fine;
+}
+
+// A Gaussian random field with an isotropic, smooth spectrum falling off like a scan's: white noise blurred by
+// Gaussians of 0.7, 2 and 5 samples (each separable and isotropic; periodic, so the field is stationary), summed
+// with weights that make the coarse scales dominate. Unlike isotropic_field's 300 plane waves, its mean
+// periodogram over a few thousand beams is smooth.
+std::vector<double> smooth_isotropic_field(std::size_t nx, std::size_t ny, std::size_t nz) {
+    std::mt19937 rng(11);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    const std::array<std::size_t, 3> n{nx, ny, nz};
+    std::vector<double> field(nx * ny * nz, 0.0);
+    for (const auto& [sigma, weight] : {std::pair{0.7, 1.0}, std::pair{2.0, 4.0}, std::pair{5.0, 12.0}}) {
+        std::vector<double> v(field.size());
+        for (double& x : v) x = normal(rng);
+        const int radius = int(std::ceil(3.0 * sigma));
+        std::vector<double> kernel;
+        double total = 0.0;
+        for (int o = -radius; o <= radius; ++o) total += kernel.emplace_back(std::exp(-0.5 * o * o / (sigma * sigma)));
+        for (double& c : kernel) c /= total;
+        const std::array<std::size_t, 3> stride{1, nx, nx * ny};
+        for (int axis = 0; axis < 3; ++axis) {
+            std::vector<double> out(v.size(), 0.0);
+            const long len = long(n[axis]);
+            for (std::size_t i = 0; i < v.size(); ++i) {
+                const long at = long(i / stride[axis] % n[axis]);
+                const std::size_t base = i - std::size_t(at) * stride[axis];
+                for (int o = -radius; o <= radius; ++o)
+                    out[i] += kernel[std::size_t(o + radius)] * v[base + std::size_t(((at + o) % len + len) % len) * stride[axis]];
+            }
+            v.swap(out);
+        }
+        for (std::size_t i = 0; i < field.size(); ++i) field[i] += weight * v[i];
+    }
+    return field;
 }
 
 }  // namespace
@@ -199,6 +237,47 @@ TEST_CASE("the slice profile estimate finds point samples and box slices of a sy
     CHECK(te.width >= 0.7);
     CHECK(te.width <= 1.3);
     CHECK(te.width - pe.width >= 0.5);
+    CHECK((pe.plausible_low <= pe.width && pe.width <= pe.plausible_high));
+    CHECK((te.plausible_low <= te.width && te.width <= te.plausible_high));
+}
+
+TEST_CASE("the slice profile estimate warns when a short axis cannot tell its thickness", "[resample][auto]") {
+    // Point samples every 4 mm of a smooth-spectrum isotropic field over 48 and 12 slices. On 48 slices the widths
+    // that fit about as well as the estimate stay within half a sample of it; on 12 the spectrum has 4 bins to fit,
+    // widths far from the estimate fit about as well, and auto says so (docs/methods.md 4.2) unless the thickness
+    // is given.
+    const std::size_t nx = 48, ny = 48, k = 4;
+    auto point_samples = [&](std::size_t slices) {
+        const std::vector<double> fine = smooth_isotropic_field(nx, ny, slices * k);
+        Geometry g;
+        g.size = {nx, ny, slices};
+        g.spacing = {1.0, 1.0, double(k)};
+        Volume v(g);
+        for (std::size_t c = 0; c < slices; ++c)
+            for (std::size_t i = 0; i < nx * ny; ++i) v.samples[c * nx * ny + i] = float(fine[c * k * nx * ny + i]);
+        return v;
+    };
+    const std::array<std::optional<double>, 3> steps{std::nullopt, std::nullopt, 1.0 / double(k)};
+    fft::PlanCache plans(1);
+    const Volume long_axis = point_samples(48), short_axis = point_samples(12);
+    const SpectrumModelChoice on_long = choose_spectrum_models(long_axis, steps, "auto", plans);
+    const SpectrumModelChoice on_short = choose_spectrum_models(short_axis, steps, "auto", plans);
+    const nlohmann::json& long_estimate = on_long.report["2"]["slice_thickness_estimate"];
+    const nlohmann::json& short_estimate = on_short.report["2"]["slice_thickness_estimate"];
+    INFO("48 slices: " << long_estimate["width_samples"] << " " << long_estimate["plausible_samples"] << " from "
+                       << long_estimate["bins"] << " bins; 12 slices: " << short_estimate["width_samples"] << " "
+                       << short_estimate["plausible_samples"] << " from " << short_estimate["bins"] << " bins");
+    const auto span = [](const nlohmann::json& e) {
+        return e["plausible_samples"][1].get<double>() - e["plausible_samples"][0].get<double>();
+    };
+    CHECK(long_estimate["width_samples"].get<double>() <= 0.25);
+    CHECK(span(long_estimate) < 0.5);
+    CHECK(on_long.warnings.empty());
+    CHECK(span(short_estimate) >= 0.5);
+    REQUIRE(on_short.warnings.size() == 1);
+    CHECK(on_short.warnings[0].find("axis 2: the slice thickness estimated from the spectra is uncertain") == 0);
+    CHECK(on_short.warnings[0].find("from 12 slices") != std::string::npos);
+    CHECK(choose_spectrum_models(short_axis, steps, "0", plans).warnings.empty());
 }
 
 TEST_CASE("the slice profile estimate does not take an object's extent on a short axis for a slice profile", "[resample][auto]") {

@@ -206,6 +206,7 @@ Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& i
             if (choice.models[a])
                 so.gain[a] = spectrum_matched_gain(grid.axes[a], frequency_period(grid.axes[a].input_size, so.boundary),
                                                    *choice.models[a]);
+        for (const std::string& w : choice.warnings) ctx.warn(w);
         ctx.report_extra()["auto"] = choice.report;
     }
 

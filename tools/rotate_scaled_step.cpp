@@ -242,6 +242,7 @@ Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, Volume in
         SpectrumModelChoice choice = choose_spectrum_models(input, steps, opt.slice_thickness, ctx.plans(1));
         ro.sinc = true;
         ro.spectrum_models = std::move(choice.models);
+        for (const std::string& w : choice.warnings) ctx.warn(w);
         ctx.report_extra()["auto"] = choice.report;
     }
     AffineResampleReport rep;

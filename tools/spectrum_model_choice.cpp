@@ -71,6 +71,27 @@ nlohmann::json predicted_scores(double spacing, double step, double width, const
     return out;
 }
 
+// A profile this much wider or thinner than the estimate fitting about as well is worth a warning: on R6 a
+// width wrong by half a spacing to a spacing costs 0.5 to 2 dB (docs/methods.md 4.2).
+constexpr double uncertain_width_span = 0.5;
+
+// 0.1 mm, without a trailing ".0".
+std::string millimetres(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f", v);
+    std::string s = text;
+    if (s.size() > 2 && s.compare(s.size() - 2, 2, ".0") == 0) s.resize(s.size() - 2);
+    return s;
+}
+
+std::string uncertain_thickness_warning(int axis, const ProfileEstimate& e, double spacing, std::size_t length) {
+    return "axis " + std::to_string(axis) + ": the slice thickness estimated from the spectra is uncertain: " +
+           millimetres(e.plausible_low * spacing) + " to " + millimetres(e.plausible_high * spacing) +
+           " mm fit about as well as the " + millimetres(e.width * spacing) + " mm used (" + std::to_string(e.bins) +
+           " spectrum bins from " + std::to_string(length) +
+           " slices); give --slice-thickness MM if the scan's is known (0 for point samples)";
+}
+
 }  // namespace
 
 SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array<std::optional<double>, 3>& steps,
@@ -118,7 +139,13 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
         } else {
             const ProfileEstimate e = estimate_slice_width(own, spacing, step, p);
             width_mm = e.width * spacing, source = "estimated from the spectra";
-            estimate = {{"width_samples", e.width}, {"candidates_samples", e.widths}, {"misfit", e.misfit}};
+            estimate = {{"width_samples", e.width},
+                        {"candidates_samples", e.widths},
+                        {"misfit", e.misfit},
+                        {"bins", e.bins},
+                        {"plausible_samples", {e.plausible_low, e.plausible_high}}};
+            if (e.plausible_high - e.plausible_low >= uncertain_width_span)
+                choice.warnings.push_back(uncertain_thickness_warning(a, e, spacing, length));
         }
         const double misfit = spectrum_misfit(own, spacing, step, width_mm / spacing, p);
         // What every outcome past here reports; the checks and the filter add to it.

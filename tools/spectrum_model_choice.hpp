@@ -7,6 +7,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -19,6 +20,7 @@ namespace fovea {
 struct SpectrumModelChoice {
     std::array<std::optional<SpectrumModel>, 3> models;  // by input axis; empty = sinc (or not resampled)
     nlohmann::json report = nlohmann::json::object();    // by axis: what was chosen and why
+    std::vector<std::string> warnings;                   // for the tool to pass on (ToolContext::warn)
 };
 
 // steps[a]: output samples per input sample along input axis a, as input samples per output sample (< 1
