@@ -722,10 +722,12 @@ def gaps_of(results):
                          "gap_db": d["score"]["psnr_db"] - best["score"]["psnr_db"],
                          "best_fovea_id": best_fovea["id"],
                          "gap_to_best_fovea_db": d["score"]["psnr_db"] - best_fovea["score"]["psnr_db"]})
+            rows[-1]["default_warned_uncertain"] = warned_uncertain(d)
             est = ok.get("fovea:auto-est")
             if est:
                 rows[-1]["estimated_gap_db"] = est["score"]["psnr_db"] - best["score"]["psnr_db"]
                 rows[-1]["estimated_thickness_mm"] = est.get("auto_thickness_mm")
+                rows[-1]["estimated_warned_uncertain"] = warned_uncertain(est)
                 rows[-1]["default_thickness_mm"] = d.get("auto_thickness_mm")
     return rows
 
@@ -959,6 +961,19 @@ def fmt_mm(v):
     return "-" if v is None else f"{v:.2f}"
 
 
+# resample-iso's warning that the data fit a range of slice thicknesses about as well as the estimate's
+# (tools/spectrum_model_choice.cpp); the gap table marks the rows it was printed on instead of listing each.
+UNCERTAIN_WARNING = "the slice thickness estimated from the spectra is uncertain"
+
+
+def warned_uncertain(entry):
+    return any(UNCERTAIN_WARNING in w for w in entry.get("warnings", []))
+
+
+def fmt_thickness(v, warned):
+    return fmt_mm(v) + (" (warned)" if warned else "")
+
+
 def fmt_db(v):
     return "-" if v is None else f"{v:+.2f}"
 
@@ -1086,6 +1101,26 @@ def held_out_lines(results):
     return lines
 
 
+def uncertain_thickness_lines(gaps):
+    """Whether resample-iso's uncertain-thickness warning singles out the rows where the estimate costs accuracy."""
+    est = [g for g in gaps if g.get("estimated_gap_db") is not None]
+    if not est:
+        return []
+    below = [g for g in est if g["estimated_gap_db"] < GAP_TARGET_DB]
+    warned = [g for g in est if g.get("estimated_warned_uncertain")]
+    missed = [f"{g['volume']} {g['model']} k={g['k']}" for g in below if not g.get("estimated_warned_uncertain")]
+    default_below = [g for g in gaps if g["gap_db"] < GAP_TARGET_DB]
+    return [f"- With the profile estimated (header ignored): within {-GAP_TARGET_DB:g} dB of the best fixed method in "
+            f"{len(est) - len(below)} of {len(est)} rows. resample-iso warned that the estimate is uncertain on "
+            f"{len(warned)} of the {len(est)}, "
+            + (f"on every one of the {len(below)} rows below the target" if not missed and below
+               else "none of them below the target" if not below
+               else f"but not on {len(missed)} of the {len(below)} rows below the target ({', '.join(missed)})")
+            + (f"; on the default's rows below the target it warned on "
+               f"{sum(1 for g in default_below if g.get('default_warned_uncertain'))} of {len(default_below)}"
+               if default_below else "") + "."]
+
+
 def observations(results):
     out = []
     gaps = results.get("gaps", [])
@@ -1121,6 +1156,7 @@ def observations(results):
                        + (f"; below the default in {len(worse)} rows ({', '.join(worse)})"
                           + (", all of them point rows" if worse and all(" point " in w for w in worse) else "")
                           + ": there the Welch taper's smoothing gains more than it loses." if worse else "."))
+        out.extend(uncertain_thickness_lines(gaps))
         out.extend(held_out_lines(results))
     kept_bad = []
     for vid, v in results["volumes"].items():
@@ -1184,7 +1220,9 @@ def write_markdown(results, path, out_dir):
           f"docs/methods.md 4.2; the slice thickness from the kept file's header where it has one, the thick rows here, "
           f"else estimated) minus the best PSNR of any fixed method of the same row (fovea's fixed methods and the "
           f"peers). **The target is >= {GAP_TARGET_DB} dB in every row**; rows below it are in bold. *estimated*: "
-          f"`--slice-thickness estimate` (the header ignored), minus the same best; the thickness each used.", "",
+          f"`--slice-thickness estimate` (the header ignored), minus the same best; the thickness each used, "
+          f"*(warned)* where resample-iso warned that other thicknesses fit the data about as well as the "
+          f"estimated one (docs/methods.md 4.2).", "",
           f"![default minus best]({os.path.join(rel_dir, 'realscan_gap.png')})", "",
           "| volume | model | k | default PSNR dB | best other method | its PSNR dB | **default - best, dB** | "
           "best fovea method | default - best fovea, dB | default thickness mm | estimated - best, dB | "
@@ -1194,8 +1232,9 @@ def write_markdown(results, path, out_dir):
         L.append(f"| {g['volume']} | {g['model']} | {g['k']} | {g['default_psnr_db']:.2f} | "
                  f"{method_info(g['best_id'])['label']} | {g['best_psnr_db']:.2f} | {gs} | "
                  f"{method_info(g['best_fovea_id'])['label']} | {g['gap_to_best_fovea_db']:+.2f} | "
-                 f"{fmt_mm(g.get('default_thickness_mm'))} | {fmt_db(g.get('estimated_gap_db'))} | "
-                 f"{fmt_mm(g.get('estimated_thickness_mm'))} |")
+                 f"{fmt_thickness(g.get('default_thickness_mm'), g.get('default_warned_uncertain'))} | "
+                 f"{fmt_db(g.get('estimated_gap_db'))} | "
+                 f"{fmt_thickness(g.get('estimated_thickness_mm'), g.get('estimated_warned_uncertain'))} |")
     L += ["", observations(results), ""]
     L += prediction_section(results, rel_dir)
     L += rotate_rows(results)
@@ -1274,7 +1313,7 @@ def write_markdown(results, path, out_dir):
               "Relative RMS error, RMS(error) / RMS(reference) over the scored slices:", "", relrms_table(vol), "",
               "Times (all cases of this volume; the whole job is what the chart shows):", "", time_table(vol, smoke), ""]
         warn = sorted({w for c in vol["cases"] for e in c["results"] if e["kind"] == "fovea"
-                       for w in e.get("warnings", [])})
+                       for w in e.get("warnings", []) if UNCERTAIN_WARNING not in w})
         if warn:
             L += ["Warnings fovea printed: " + "; ".join(warn), ""]
         axes = {}
