@@ -1110,15 +1110,16 @@ def uncertain_thickness_lines(gaps):
     warned = [g for g in est if g.get("estimated_warned_uncertain")]
     missed = [f"{g['volume']} {g['model']} k={g['k']}" for g in below if not g.get("estimated_warned_uncertain")]
     default_below = [g for g in gaps if g["gap_db"] < GAP_TARGET_DB]
-    return [f"- With the profile estimated (header ignored): within {-GAP_TARGET_DB:g} dB of the best fixed method in "
-            f"{len(est) - len(below)} of {len(est)} rows. resample-iso warned that the estimate is uncertain on "
-            f"{len(warned)} of the {len(est)}, "
-            + (f"on every one of the {len(below)} rows below the target" if not missed and below
-               else "none of them below the target" if not below
-               else f"but not on {len(missed)} of the {len(below)} rows below the target ({', '.join(missed)})")
-            + (f"; on the default's rows below the target it warned on "
-               f"{sum(1 for g in default_below if g.get('default_warned_uncertain'))} of {len(default_below)}"
-               if default_below else "") + "."]
+    line = (f"- With the profile estimated (header ignored): within {-GAP_TARGET_DB:g} dB of the best fixed method in "
+            f"{len(est) - len(below)} of {len(est)} rows. resample-iso warned that the estimated thickness is "
+            f"uncertain on {len(warned)} of the {len(est)} rows")
+    if below:
+        line += (f", on {len(below) - len(missed)} of the {len(below)} below the target"
+                 + (f" (not on {', '.join(missed)})" if missed else ""))
+    if default_below:
+        line += (f"; on {sum(1 for g in default_below if g.get('default_warned_uncertain'))} of the default's "
+                 f"{len(default_below)} rows below the target")
+    return [line + "."]
 
 
 def observations(results):
