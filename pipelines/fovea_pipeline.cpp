@@ -240,11 +240,7 @@ int main(int argc, char** argv) {
                     throw InputError(manifest, "its folder cannot be made: " + existing.string() + " is not writable");
             }
         }
-        // The folders made for the outputs go again if the run leaves them empty (it failed), however it ends.
-        struct RemoveEmptyAtExit {
-            std::vector<fs::path> folders;
-            ~RemoveEmptyAtExit() { remove_empty_folders(folders); }
-        } made{prepare_outputs(spec)};
+        prepare_outputs(spec);
         if (!worker_report.empty()) {
             // A worker: one input, its result where the batch reads it.
             RunSettings settings{threads, quiet, plan, force, manifest};

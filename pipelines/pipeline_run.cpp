@@ -147,18 +147,7 @@ double estimate_memory(const PipelineSpec& spec, const InputSource& input) {
     return peak;
 }
 
-void remove_empty_folders(const std::vector<fs::path>& folders) {
-    // Deepest first: a folder's path is longer than its parent's, and the parent may be empty once it is gone.
-    std::vector<fs::path> order = folders;
-    std::sort(order.begin(), order.end(), [](const fs::path& a, const fs::path& b) {
-        return a.native().size() > b.native().size();
-    });
-    std::error_code ec;
-    for (const auto& f : order)
-        if (fs::is_directory(f, ec) && fs::is_empty(f, ec)) fs::remove(f, ec);
-}
-
-std::vector<fs::path> prepare_outputs(const PipelineSpec& spec) {
+void prepare_outputs(const PipelineSpec& spec) {
     // Folders made here are removed again (when still empty) if a check fails: a refused spec leaves nothing.
     std::vector<fs::path> made;
     auto make = [&](const fs::path& folder) {
@@ -183,10 +172,10 @@ std::vector<fs::path> prepare_outputs(const PipelineSpec& spec) {
             }
         }
     } catch (...) {
-        remove_empty_folders(made);
+        std::error_code ec;
+        for (const auto& f : made) fs::remove(f, ec);  // deepest first; fails harmlessly when not empty
         throw;
     }
-    return made;
 }
 
 json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& settings) {

@@ -2,7 +2,6 @@
 #pragma once
 // Running a spec: one input through its chain of steps in memory, and a batch
 // of inputs over parallel worker processes within a memory budget.
-#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -22,11 +21,7 @@ struct RunSettings {
 
 // Before any work: makes the output folders and runs every step's checks for
 // every input (paths, formats, option combinations); UsageError at the first problem.
-// Returns the folders it made, for remove_empty_folders after the run.
-std::vector<std::filesystem::path> prepare_outputs(const PipelineSpec& spec);
-
-// Removes those of `folders` that are empty (deepest first): a run that failed leaves no folder behind.
-void remove_empty_folders(const std::vector<std::filesystem::path>& folders);
+void prepare_outputs(const PipelineSpec& spec);
 
 // Status, outputs, time, error and the steps' tool reports of one input.
 nlohmann::json run_input(const PipelineSpec& spec, std::size_t index, const RunSettings& settings);

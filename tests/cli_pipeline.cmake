@@ -164,12 +164,6 @@ fovea_expect_failure(pipeline-manifest-failed-run-makes-no-folder 1
   INPUT ${BAD}/truncated.nrrd OUTPUT ${WORK}/pipeline-manifest-failed/jobs
   COMMAND fovea-pipeline run slice-interpolation --input ${BAD}/truncated.nrrd
           --set output_dir=${WORK}/pipeline-manifest-failed/out --manifest ${WORK}/pipeline-manifest-failed/jobs/sub/m.json)
-# The output folders a run made go again when it fails and leaves them empty.
-fovea_expect_failure(pipeline-failed-run-leaves-no-output-folder 1
-  "^fovea-pipeline: failed .*/truncated.nrrd: input: .*/truncated.nrrd: truncated sample data: 10 of 256 bytes$"
-  INPUT ${BAD}/truncated.nrrd OUTPUT ${WORK}/pipeline-failed-run
-  COMMAND fovea-pipeline run slice-interpolation --input ${BAD}/truncated.nrrd
-          --set output_dir=${WORK}/pipeline-failed-run/out)
 file(WRITE ${WORK}/pipeline-manifest-under-a-file "not a folder\n")
 fovea_expect_failure(pipeline-manifest-folder-under-a-file 1
   "^fovea-pipeline: .*/pipeline-manifest-under-a-file/sub/m.json: its folder cannot be made: .*/pipeline-manifest-under-a-file is a file$"
