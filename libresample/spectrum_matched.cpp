@@ -202,8 +202,9 @@ Misfit log_ratio_misfit(const AxisPeriodogram& axis, double spacing_mm, double s
         sum += r, sum_sq += r * r, ++out.bins;
     }
     if (out.bins < 2) return out;
-    const double mean = sum / double(out.bins);
-    out.variance = std::max(0.0, sum_sq / double(out.bins) - mean * mean);
+    const double mean = sum / double(out.bins), variance = sum_sq / double(out.bins) - mean * mean;
+    // Rounding can take it just below 0; an infinite bin makes it NaN, which must not read as a perfect fit.
+    out.variance = variance >= 0.0 ? variance : variance < 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
     return out;
 }
 
@@ -237,20 +238,22 @@ ProfileEstimate estimate_slice_width(const AxisPeriodogram& axis, double spacing
         const Misfit m = log_ratio_misfit(axis, spacing_mm, step, width, p);
         out.widths.push_back(width);
         out.misfit.push_back(m.variance);
-        out.bins = std::max(out.bins, m.bins);
-        if (m.variance < best) best = m.variance, out.width = width;
+        if (m.variance < best) best = m.variance, out.width = width, out.bins = m.bins;
     }
+    out.plausible_low = out.widths.front();
+    out.plausible_high = out.widths.back();
+    // Below 4 bins the fit (a free level and a width) has fewer than 2 degrees of freedom left, and a small
+    // misfit says nothing: every candidate stays plausible, as when none fits at all.
+    if (!std::isfinite(best) || out.bins < 4) return out;
     // A likelihood-ratio bound, as if the bins' log ratios were independent Gaussian errors of unknown variance:
     // (bins / 2) ln(misfit / least) <= 1.92, half the 95 % point of chi-square with one degree of freedom.
+    const double bound = best * std::exp(2.0 * 1.92 / double(out.bins));
     out.plausible_low = out.plausible_high = out.width;
-    if (std::isfinite(best) && out.bins > 0) {
-        const double bound = best * std::exp(2.0 * 1.92 / double(out.bins));
-        for (std::size_t c = 0; c < out.widths.size(); ++c)
-            if (out.misfit[c] <= bound) {
-                out.plausible_low = std::min(out.plausible_low, out.widths[c]);
-                out.plausible_high = std::max(out.plausible_high, out.widths[c]);
-            }
-    }
+    for (std::size_t c = 0; c < out.widths.size(); ++c)
+        if (out.misfit[c] <= bound) {
+            out.plausible_low = std::min(out.plausible_low, out.widths[c]);
+            out.plausible_high = std::max(out.plausible_high, out.widths[c]);
+        }
     return out;
 }
 

@@ -98,14 +98,14 @@ double predicted_relative_mse(const std::function<double(double)>& response, dou
 // The slice profile's width from the axis' own spectrum: the box width (in input samples, 0 to 1.5 in steps of
 // 0.05) of least spectrum_misfit. Deterministic.
 // plausible_low..high: the candidates that fit about as well, by a likelihood-ratio bound that treats the bins'
-// log ratios as independent errors. It understates the uncertainty (the Hann window correlates neighbouring bins,
-// and the estimate's bias towards thin profiles on thick slices is not in it), so it is a warning sign, not a
-// confidence interval: on R6 it spans 0.15 to 0.4 samples on 5 of the 6 axes of 50 or more slices, 0.2 to 1 on
+// log ratios as independent errors (all of them below 4 bins, or when none fits). It understates the uncertainty
+// (the Hann window correlates neighbouring bins, and the estimate's bias towards thin profiles on thick slices is
+// not in it), so it is a warning sign, not a confidence interval: on R6 it spans 0.15 to 0.4 samples on 5 of the 6 axes of 50 or more slices, 0.2 to 1 on
 // shorter ones, and misses the true width on 10 of the 15 thick rows (docs/methods.md 4.2).
 struct ProfileEstimate {
     double width = 0.0;                 // input samples
     std::vector<double> widths, misfit; // every candidate
-    std::size_t bins = 0;               // of the axis' periodogram that the misfit compares
+    std::size_t bins = 0;               // of the axis' periodogram that the best candidate's misfit compares
     double plausible_low = 0.0, plausible_high = 0.0;
 };
 ProfileEstimate estimate_slice_width(const AxisPeriodogram& axis, double spacing_mm, double step, const PowerSpectrum& p);

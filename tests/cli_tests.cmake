@@ -227,7 +227,7 @@ fovea_expect_failure(output-folder-missing 1 "out.nrrd: output folder .*/no-such
 fovea_expect_failure(phantom-output-folder-missing 1 "output folder .* does not exist$"
   COMMAND fovea-phantom head --size 8 -o ${WORK}/no-such-folder/head.nrrd)
 file(WRITE ${WORK}/a-file-not-a-folder "text\n")
-fovea_expect_failure(output-folder-is-a-file 1 "out.nrrd: output folder .*/a-file-not-a-folder is a file, not a folder$"
+fovea_expect_failure(output-folder-is-a-file 1 "out.nrrd: output folder .*/a-file-not-a-folder is a file$"
   INPUT ${WORK}/input.nrrd COMMAND fovea-volume-convert ${WORK}/input.nrrd -o ${WORK}/a-file-not-a-folder/out.nrrd)
 file(WRITE ${BAD}/nan.nrrd "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 2 3\nencoding: ascii\n\n1 2 3 4 5 nan 7 8 9 10 inf 12\n")
 # One NaN/Inf policy in every tool (--nan error|zero|propagate): the same refusal, naming the count and first index.

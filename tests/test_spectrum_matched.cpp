@@ -98,13 +98,15 @@ std::vector<double> isotropic_field(std::size_t nx, std::size_t ny, std::size_t 
 // with weights that make the coarse scales dominate. Unlike isotropic_field's 300 plane waves, its mean
 // periodogram over a few thousand beams is smooth.
 std::vector<double> smooth_isotropic_field(std::size_t nx, std::size_t ny, std::size_t nz) {
+    // Box-Muller from mt19937's own output, which the standard fixes (its distributions it does not): the same
+    // field with every standard library.
     std::mt19937 rng(11);
-    std::normal_distribution<double> normal(0.0, 1.0);
+    const auto uniform = [&] { return (double(rng()) + 0.5) / 4294967296.0; };
     const std::array<std::size_t, 3> n{nx, ny, nz};
     std::vector<double> field(nx * ny * nz, 0.0);
     for (const auto& [sigma, weight] : {std::pair{0.7, 1.0}, std::pair{2.0, 4.0}, std::pair{5.0, 12.0}}) {
         std::vector<double> v(field.size());
-        for (double& x : v) x = normal(rng);
+        for (double& x : v) x = std::sqrt(-2.0 * std::log(uniform())) * std::cos(2.0 * pi * uniform());
         const int radius = int(std::ceil(3.0 * sigma));
         std::vector<double> kernel;
         double total = 0.0;
@@ -242,11 +244,11 @@ TEST_CASE("the slice profile estimate finds point samples and box slices of a sy
 }
 
 TEST_CASE("the slice profile estimate warns when a short axis cannot tell its thickness", "[resample][auto]") {
-    // Point samples every 4 mm of a smooth-spectrum isotropic field over 48 and 12 slices. On 48 slices the widths
-    // that fit about as well as the estimate stay within half a sample of it; on 12 the spectrum has 4 bins to fit,
-    // widths far from the estimate fit about as well, and auto says so (docs/methods.md 4.2) unless the thickness
-    // is given.
-    const std::size_t nx = 48, ny = 48, k = 4;
+    // Point samples every 4 mm of a smooth-spectrum isotropic field over 64 and 10 slices. On 64 slices the widths
+    // that fit about as well as the estimate span less than half a sample (0.15 to 0.35 over six seeds). 10 slices
+    // leave 3 periodogram bins to fit, too few for the bound to mean anything: every width stays plausible, and
+    // auto says so (docs/methods.md 4.2) unless the thickness is given.
+    const std::size_t nx = 64, ny = 64, k = 4;
     auto point_samples = [&](std::size_t slices) {
         const std::vector<double> fine = smooth_isotropic_field(nx, ny, slices * k);
         Geometry g;
@@ -259,24 +261,28 @@ TEST_CASE("the slice profile estimate warns when a short axis cannot tell its th
     };
     const std::array<std::optional<double>, 3> steps{std::nullopt, std::nullopt, 1.0 / double(k)};
     fft::PlanCache plans(1);
-    const Volume long_axis = point_samples(48), short_axis = point_samples(12);
+    const Volume long_axis = point_samples(64), short_axis = point_samples(10);
     const SpectrumModelChoice on_long = choose_spectrum_models(long_axis, steps, "auto", plans);
     const SpectrumModelChoice on_short = choose_spectrum_models(short_axis, steps, "auto", plans);
-    const nlohmann::json& long_estimate = on_long.report["2"]["slice_thickness_estimate"];
-    const nlohmann::json& short_estimate = on_short.report["2"]["slice_thickness_estimate"];
-    INFO("48 slices: " << long_estimate["width_samples"] << " " << long_estimate["plausible_samples"] << " from "
-                       << long_estimate["bins"] << " bins; 12 slices: " << short_estimate["width_samples"] << " "
-                       << short_estimate["plausible_samples"] << " from " << short_estimate["bins"] << " bins");
+    // The filter is used on both (the warning is about the profile it undoes).
+    REQUIRE(on_long.models[2]);
+    REQUIRE(on_short.models[2]);
+    const nlohmann::json& long_estimate = on_long.report.at("2").at("slice_thickness_estimate");
+    const nlohmann::json& short_estimate = on_short.report.at("2").at("slice_thickness_estimate");
+    INFO("64 slices: " << long_estimate.at("width_samples") << " " << long_estimate.at("plausible_samples") << " from "
+                       << long_estimate.at("bins") << " bins; 10 slices: " << short_estimate.at("width_samples") << " "
+                       << short_estimate.at("plausible_samples") << " from " << short_estimate.at("bins") << " bins");
     const auto span = [](const nlohmann::json& e) {
-        return e["plausible_samples"][1].get<double>() - e["plausible_samples"][0].get<double>();
+        return e.at("plausible_samples").at(1).get<double>() - e.at("plausible_samples").at(0).get<double>();
     };
-    CHECK(long_estimate["width_samples"].get<double>() <= 0.25);
+    CHECK(long_estimate.at("width_samples").get<double>() <= 0.25);
     CHECK(span(long_estimate) < 0.5);
     CHECK(on_long.warnings.empty());
-    CHECK(span(short_estimate) >= 0.5);
+    CHECK(short_estimate.at("bins").get<std::size_t>() == 3);
+    CHECK(span(short_estimate) == 1.5);
     REQUIRE(on_short.warnings.size() == 1);
-    CHECK(on_short.warnings[0].find("axis 2: the slice thickness estimated from the spectra is uncertain") == 0);
-    CHECK(on_short.warnings[0].find("from 12 slices") != std::string::npos);
+    CHECK(on_short.warnings[0].find("axis 2: the slice thickness estimated from the spectra is uncertain: 0 to 6 mm") == 0);
+    CHECK(on_short.warnings[0].find("3 spectrum bins from 10 slices") != std::string::npos);
     CHECK(choose_spectrum_models(short_axis, steps, "0", plans).warnings.empty());
 }
 

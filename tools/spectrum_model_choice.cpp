@@ -71,25 +71,27 @@ nlohmann::json predicted_scores(double spacing, double step, double width, const
     return out;
 }
 
-// A profile this much wider or thinner than the estimate fitting about as well is worth a warning: on R6 a
-// width wrong by half a spacing to a spacing costs 0.5 to 2 dB (docs/methods.md 4.2).
+// A plausible range of widths this wide (in input samples) is worth a warning: the data leave that much of the
+// profile open, and a width wrong by a whole spacing costs 0.5 to 2 dB on R6 (docs/methods.md 4.2).
 constexpr double uncertain_width_span = 0.5;
 
-// 0.1 mm, without a trailing ".0".
+// Up to 0.01 mm, without trailing zeros (the report has the full value).
 std::string millimetres(double v) {
     char text[32];
-    std::snprintf(text, sizeof text, "%.1f", v);
+    std::snprintf(text, sizeof text, "%.2f", v);
     std::string s = text;
-    if (s.size() > 2 && s.compare(s.size() - 2, 2, ".0") == 0) s.resize(s.size() - 2);
+    while (!s.empty() && s.back() == '0') s.pop_back();
+    if (!s.empty() && s.back() == '.') s.pop_back();
     return s;
 }
 
 std::string uncertain_thickness_warning(int axis, const ProfileEstimate& e, double spacing, std::size_t length) {
     return "axis " + std::to_string(axis) + ": the slice thickness estimated from the spectra is uncertain: " +
            millimetres(e.plausible_low * spacing) + " to " + millimetres(e.plausible_high * spacing) +
-           " mm fit about as well as the " + millimetres(e.width * spacing) + " mm used (" + std::to_string(e.bins) +
-           " spectrum bins from " + std::to_string(length) +
-           " slices); give --slice-thickness MM if the scan's is known (0 for point samples)";
+           " mm fit about as well as the " + millimetres(e.width * spacing) + " mm used (" +
+           std::to_string(e.bins) + " spectrum bins from " + std::to_string(length) +
+           " slices; the estimate runs thin on thick slices); give --slice-thickness MM if you know it (0 for point "
+           "samples)";
 }
 
 }  // namespace
@@ -131,6 +133,7 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
         double width_mm = 0.0;
         std::string source;
         nlohmann::json estimate;
+        std::optional<std::string> uncertain;  // warned only where the filter uses the estimate
         const std::optional<double> header = header_thickness(input, a);
         if (given) {
             width_mm = *given, source = "--slice-thickness";
@@ -145,7 +148,7 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
                         {"bins", e.bins},
                         {"plausible_samples", {e.plausible_low, e.plausible_high}}};
             if (e.plausible_high - e.plausible_low >= uncertain_width_span)
-                choice.warnings.push_back(uncertain_thickness_warning(a, e, spacing, length));
+                uncertain = uncertain_thickness_warning(a, e, spacing, length);
         }
         const double misfit = spectrum_misfit(own, spacing, step, width_mm / spacing, p);
         // What every outcome past here reports; the checks and the filter add to it.
@@ -169,6 +172,7 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
             continue;
         }
         choice.models[a] = SpectrumModel{p, spacing, width_mm / spacing, noise};
+        if (uncertain) choice.warnings.push_back(*uncertain);
         nlohmann::json response = nlohmann::json::object();
         for (double frac : {0.25, 0.5, 0.75, 1.0, 1.25, 1.5})
             response[two_digits(frac)] =

@@ -78,7 +78,7 @@ void check_output_path(const std::string& output, const std::vector<std::string>
     const fs::path folder = folder_of(output);
     if (!fs::is_directory(folder, ec))
         throw InputError(output, "output folder " + folder.string() +
-                                     (fs::exists(folder, ec) ? " is a file, not a folder" : " does not exist"));
+                                     (fs::exists(folder, ec) ? " is a file" : " does not exist"));
     if (fs::is_directory(output, ec)) throw InputError(output, "is a folder; give an output file name");
     if (access(folder.c_str(), W_OK) != 0) throw InputError(output, "output folder is not writable");
     for (const auto& input : inputs)
