@@ -100,8 +100,9 @@ double predicted_relative_mse(const std::function<double(double)>& response, dou
 // plausible_low..high: the candidates that fit about as well, by a likelihood-ratio bound that treats the bins'
 // log ratios as independent errors (all of them below 4 bins, or when none fits). It understates the uncertainty
 // (the Hann window correlates neighbouring bins, and the estimate's bias towards thin profiles on thick slices is
-// not in it), so it is a warning sign, not a confidence interval: on R6 it spans 0.15 to 0.4 samples on 5 of the 6 axes of 50 or more slices, 0.2 to 1 on
-// shorter ones, and misses the true width on 10 of the 15 thick rows (docs/methods.md 4.2).
+// not in it), so it is a warning sign, not a confidence interval: on R6 it spans 0.15 to 0.4 samples on 5 of the
+// 6 axes of 50 or more slices, 0.2 to 1 on shorter ones, and misses the true width on 10 of the 15 thick rows
+// (docs/methods.md 4.2).
 struct ProfileEstimate {
     double width = 0.0;                 // input samples
     std::vector<double> widths, misfit; // every candidate
