@@ -129,6 +129,17 @@ std::vector<double> smooth_isotropic_field(std::size_t nx, std::size_t ny, std::
     return field;
 }
 
+// Every k-th slice of a fine field (nx x ny x slices*k at 1 mm) as point samples `k` mm apart.
+Volume point_samples(const std::vector<double>& fine, std::size_t nx, std::size_t ny, std::size_t slices, std::size_t k) {
+    Geometry g;
+    g.size = {nx, ny, slices};
+    g.spacing = {1.0, 1.0, double(k)};
+    Volume v(g);
+    for (std::size_t c = 0; c < slices; ++c)
+        for (std::size_t i = 0; i < nx * ny; ++i) v.samples[c * nx * ny + i] = float(fine[c * k * nx * ny + i]);
+    return v;
+}
+
 }  // namespace
 
 TEST_CASE("the spectrum-matched filter is the sinc interpolator for band-limited point samples", "[resample][auto]") {
@@ -201,14 +212,11 @@ TEST_CASE("the slice profile estimate finds point samples and box slices of a sy
     // around each, half weights on the two end ones).
     const std::size_t nx = 48, ny = 48, nz = 192, k = 4;
     const std::vector<double> fine = isotropic_field(nx, ny, nz);
-    Geometry g;
-    g.size = {nx, ny, nz / k};
-    g.spacing = {1.0, 1.0, double(k)};
-    Volume point(g), thick(g);
+    const Volume point = point_samples(fine, nx, ny, nz / k, k);
+    Volume thick(point.geometry);
     for (std::size_t c = 0; c < nz / k; ++c)
         for (std::size_t i = 0; i < nx * ny; ++i) {
             const std::size_t z0 = c * k;
-            point.samples[c * nx * ny + i] = float(fine[z0 * nx * ny + i]);
             double acc = 0.0, weight = 0.0;
             for (int o = -int(k) / 2; o <= int(k) / 2; ++o) {
                 const long z = long(z0) + o;
@@ -245,23 +253,16 @@ TEST_CASE("the slice profile estimate finds point samples and box slices of a sy
 
 TEST_CASE("the slice profile estimate warns when a short axis cannot tell its thickness", "[resample][auto]") {
     // Point samples every 4 mm of a smooth-spectrum isotropic field over 64 and 10 slices. On 64 slices the widths
-    // that fit about as well as the estimate span less than half a sample (0.15 to 0.35 over six seeds). 10 slices
-    // leave 3 periodogram bins to fit, too few for the bound to mean anything: every width stays plausible, and
-    // auto says so (docs/methods.md 4.2) unless the thickness is given.
+    // that fit about as well as the estimate span less than half a sample (0.15 here; 0.25 to 0.3 with six other
+    // seeds). 10 slices leave 3 periodogram bins to fit, too few for the bound to mean anything: every width stays
+    // plausible, and auto says so (docs/methods.md 4.2) unless the thickness is given.
     const std::size_t nx = 64, ny = 64, k = 4;
-    auto point_samples = [&](std::size_t slices) {
-        const std::vector<double> fine = smooth_isotropic_field(nx, ny, slices * k);
-        Geometry g;
-        g.size = {nx, ny, slices};
-        g.spacing = {1.0, 1.0, double(k)};
-        Volume v(g);
-        for (std::size_t c = 0; c < slices; ++c)
-            for (std::size_t i = 0; i < nx * ny; ++i) v.samples[c * nx * ny + i] = float(fine[c * k * nx * ny + i]);
-        return v;
+    const auto sampled = [&](std::size_t slices) {
+        return point_samples(smooth_isotropic_field(nx, ny, slices * k), nx, ny, slices, k);
     };
     const std::array<std::optional<double>, 3> steps{std::nullopt, std::nullopt, 1.0 / double(k)};
     fft::PlanCache plans(1);
-    const Volume long_axis = point_samples(64), short_axis = point_samples(10);
+    const Volume long_axis = sampled(64), short_axis = sampled(10);
     const SpectrumModelChoice on_long = choose_spectrum_models(long_axis, steps, "auto", plans);
     const SpectrumModelChoice on_short = choose_spectrum_models(short_axis, steps, "auto", plans);
     // The filter is used on both (the warning is about the profile it undoes).
