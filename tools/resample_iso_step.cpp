@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <optional>
 
@@ -12,18 +11,13 @@
 #include "tools/spectrum_model_choice.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/message_numbers.hpp"
 #include "tools/common/nan_policy.hpp"
 #include "tools/common/stability_zones.hpp"
 #include "tools/volume_io/volume_io.hpp"
 
 namespace fovea {
 namespace {
-
-std::string two_digits(double v) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%.2g", v);
-    return text;
-}
 
 // The parameter choices that docs/stability.md measured as failing, each one line (stability_zones.hpp).
 void warn_failure_zones(ToolContext& ctx, const Volume& input, const ResampleGrid& grid, const std::string& method,

@@ -2,7 +2,6 @@
 #include "tools/spectrum_model_choice.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <utility>
@@ -10,6 +9,7 @@
 
 #include "libresample/kernels.hpp"
 #include "tools/common/errors.hpp"
+#include "tools/common/message_numbers.hpp"
 
 namespace fovea {
 
@@ -18,12 +18,6 @@ const char* const slice_thickness_help =
     "estimate; or MM (0 = point samples)";
 
 namespace {
-
-std::string two_digits(double v) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%.2g", v);
-    return text;
-}
 
 // Header slice thickness along `axis` (NRRD thicknesses, as ITK's reader names it), if finite and > 0.
 std::optional<double> header_thickness(const Volume& v, int axis) {
@@ -75,20 +69,10 @@ nlohmann::json predicted_scores(double spacing, double step, double width, const
 // profile open, and a width wrong by a whole spacing costs 0.5 to 2 dB on R6 (docs/methods.md 4.2).
 constexpr double uncertain_width_span = 0.5;
 
-// Up to 0.01 mm, without trailing zeros (the report has the full value).
-std::string millimetres(double v) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%.2f", v);
-    std::string s = text;
-    while (!s.empty() && s.back() == '0') s.pop_back();
-    if (!s.empty() && s.back() == '.') s.pop_back();
-    return s;
-}
-
 std::string uncertain_thickness_warning(int axis, const ProfileEstimate& e, double spacing, std::size_t length) {
     return "axis " + std::to_string(axis) + ": the slice thickness estimated from the spectra is uncertain: " +
-           millimetres(e.plausible_low * spacing) + " to " + millimetres(e.plausible_high * spacing) +
-           " mm fit about as well as the " + millimetres(e.width * spacing) + " mm used (" +
+           hundredths(e.plausible_low * spacing) + " to " + hundredths(e.plausible_high * spacing) +
+           " mm fit about as well as the " + hundredths(e.width * spacing) + " mm used (" +
            std::to_string(e.bins) + " spectrum bins from " + std::to_string(length) +
            " slices; the estimate runs thin on thick slices); give --slice-thickness MM if you know it (0 for point "
            "samples)";
