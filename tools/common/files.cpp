@@ -64,6 +64,7 @@ void check_input_file(const std::string& path) {
     if (is_stdio(path)) return;
     std::error_code ec;
     const auto status = fs::status(path, ec);
+    if (status.type() == fs::file_type::none) throw InputError(path, "cannot be reached: " + ec.message());
     if (!fs::exists(status)) throw InputError(path, "no such file");
     if (fs::is_directory(status)) throw InputError(path, "is a folder, not a file");
     if (!fs::is_regular_file(status)) throw InputError(path, "is not a regular file");
@@ -76,9 +77,12 @@ void check_output_path(const std::string& output, const std::vector<std::string>
     if (output.empty()) throw UsageError("-o: an output path is required");
     std::error_code ec;
     const fs::path folder = folder_of(output);
-    if (!fs::is_directory(folder, ec))
+    // A folder behind one the user may not enter (type none: EACCES) is not "missing": say what stat said.
+    if (const auto status = fs::status(folder, ec); !fs::is_directory(status))
         throw InputError(output, "output folder " + folder.string() +
-                                     (fs::exists(folder, ec) ? " is a file" : " does not exist"));
+                                     (status.type() == fs::file_type::none ? " cannot be reached: " + ec.message()
+                                      : fs::exists(status)                 ? std::string(" is a file")
+                                                                           : std::string(" does not exist")));
     if (fs::is_directory(output, ec)) throw InputError(output, "is a folder; give an output file name");
     if (access(folder.c_str(), W_OK) != 0) throw InputError(output, "output folder is not writable");
     for (const auto& input : inputs)
