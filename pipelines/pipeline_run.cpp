@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -362,8 +363,7 @@ pid_t spawn_worker(const BatchSettings& settings, const PipelineSpec& spec, cons
         execv(settings.executable.c_str(), argv.data());
         _exit(127);
     }
-    if (pid < 0) throw std::runtime_error("cannot start a worker process");
-    return pid;
+    return pid;  // -1 with errno set when fork fails (a process or memory limit)
 }
 
 volatile sig_atomic_t interrupted = 0;
@@ -460,14 +460,26 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
             const bool fits = next < n && (running.empty() || in_use + estimate[next] <= settings.max_memory);
             if (next < n && int(running.size()) < workers && fits) {
                 Worker w;
-                w.index = next++;
+                w.index = next;
                 w.memory = estimate[w.index];
                 w.report = (scratch / ("input-" + std::to_string(w.index) + ".json")).string();
                 w.start = clock_type::now();
                 w.pid = spawn_worker(settings, spec, snapshot, w.index, memory.threads[w.index], w.report);
-                in_use += w.memory;
-                running.push_back(w);
-                continue;
+                if (w.pid >= 0) {
+                    ++next;
+                    in_use += w.memory;
+                    running.push_back(w);
+                    continue;
+                }
+                // The system refused another process: try again when a running worker has ended, and fail
+                // only this input when none is running (the rest of the batch still gets its chance).
+                if (running.empty()) {
+                    results[next] = {{"input", spec.inputs[next].label}, {"status", "failed"}, {"outputs", json::array()},
+                                     {"error", std::string("cannot start a worker process: ") + std::strerror(errno)},
+                                     {"memory_estimate_mib", mib_rounded_up(w.memory)}};
+                    announce(results[next++], settings.run.quiet);
+                    continue;
+                }
             }
             if (running.empty()) continue;
             int status = 0;
