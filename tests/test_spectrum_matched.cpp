@@ -70,38 +70,17 @@ ResampleGrid magnify_z(const Geometry& g, double factor) {
     return plan_output_grid(g, r);
 }
 
-// An isotropic random field on a 1 mm grid, x fastest: a sum of 300 plane waves with random directions and phases,
-// amplitude falling as |f|^-1.5.
-std::vector<double> isotropic_field(std::size_t nx, std::size_t ny, std::size_t nz) {
-    std::mt19937 rng(7);
-    std::uniform_real_distribution<double> uni(0.0, 1.0);
-    struct Wave {
-        double fx, fy, fz, phase, amplitude;
-    };
-    std::vector<Wave> waves;
-    for (int w = 0; w < 300; ++w) {
-        const double f = 0.02 + 0.46 * uni(rng), cz = 2.0 * uni(rng) - 1.0, az = 2.0 * pi * uni(rng);
-        const double r = std::sqrt(1.0 - cz * cz);
-        waves.push_back({f * r * std::cos(az), f * r * std::sin(az), f * cz, 2.0 * pi * uni(rng), std::pow(f, -1.5)});
-    }
-    std::vector<double> fine(nx * ny * nz, 0.0);
-    for (const Wave& w : waves)
-        for (std::size_t z = 0; z < nz; ++z)
-            for (std::size_t y = 0; y < ny; ++y)
-                for (std::size_t x = 0; x < nx; ++x)
-                    fine[(z * ny + y) * nx + x] += w.amplitude * std::cos(2.0 * pi * (w.fx * x + w.fy * y + w.fz * z) + w.phase);
-    return fine;
-}
+// A uniform number in (0, 1) from mt19937's own output, which the standard fixes (its distributions it does
+// not): the test fields are the same with every standard library.
+double open_unit_interval(std::mt19937& rng) { return (double(rng()) + 0.5) / 4294967296.0; }
 
 // A Gaussian random field with an isotropic, smooth spectrum falling off like a scan's: white noise blurred by
 // Gaussians of 0.7, 2 and 5 samples (each separable and isotropic; periodic, so the field is stationary), summed
-// with weights that make the coarse scales dominate. Unlike isotropic_field's 300 plane waves, its mean
-// periodogram over a few thousand beams is smooth.
-std::vector<double> smooth_isotropic_field(std::size_t nx, std::size_t ny, std::size_t nz) {
-    // Box-Muller from mt19937's own output, which the standard fixes (its distributions it does not): the same
-    // field with every standard library.
-    std::mt19937 rng(11);
-    const auto uniform = [&] { return (double(rng()) + 0.5) / 4294967296.0; };
+// with weights that make the coarse scales dominate. Its mean periodogram over a few thousand beams is smooth,
+// unlike that of a sum of a few hundred plane waves (lines), which the estimate reads differently with every seed.
+std::vector<double> smooth_isotropic_field(std::size_t nx, std::size_t ny, std::size_t nz, unsigned seed = 11) {
+    std::mt19937 rng(seed);
+    const auto uniform = [&] { return open_unit_interval(rng); };  // Box-Muller below
     const std::array<std::size_t, 3> n{nx, ny, nz};
     std::vector<double> field(nx * ny * nz, 0.0);
     for (const auto& [sigma, weight] : {std::pair{0.7, 1.0}, std::pair{2.0, 4.0}, std::pair{5.0, 12.0}}) {
@@ -207,48 +186,50 @@ TEST_CASE("the spectrum-matched filter of auto stays exact on band-limited volum
 }
 
 TEST_CASE("the slice profile estimate finds point samples and box slices of a synthetic scan", "[resample][auto]") {
-    // An isotropic random field at 1 mm (a sum of plane waves with random directions and phases, amplitude falling
-    // as |f|^-1.5), sampled every 4 mm along z as points, or as 4 mm box slices (the average of the 4 thin slices
-    // around each, half weights on the two end ones).
+    // A smooth-spectrum isotropic random field at 1 mm, sampled every 4 mm along z (48 slices) as points, or as
+    // 4 mm box slices (the average of the 4 thin slices around each, half weights on the two end ones). The true
+    // widths are 0 and 1 sample. The estimate is a statistic of one field: the bounds below hold on each of 20
+    // seeds, where it read 0 to 0.4 samples on the points (median 0.2) and 0.7 to 0.95 on the boxes (median 0.85),
+    // biased thin on box slices (the in-plane spectrum it compares with is measured on the averaged slices,
+    // smoothed too; docs/methods.md 4.2) and at least 0.5 apart on each seed. Three of those seeds run here.
     const std::size_t nx = 48, ny = 48, nz = 192, k = 4;
-    const std::vector<double> fine = isotropic_field(nx, ny, nz);
-    const Volume point = point_samples(fine, nx, ny, nz / k, k);
-    Volume thick(point.geometry);
-    for (std::size_t c = 0; c < nz / k; ++c)
-        for (std::size_t i = 0; i < nx * ny; ++i) {
-            const std::size_t z0 = c * k;
-            double acc = 0.0, weight = 0.0;
-            for (int o = -int(k) / 2; o <= int(k) / 2; ++o) {
-                const long z = long(z0) + o;
-                if (z < 0 || z >= long(nz)) continue;
-                const double wgt = (std::abs(o) == int(k) / 2) ? 0.5 : 1.0;
-                acc += wgt * fine[std::size_t(z) * nx * ny + i];
-                weight += wgt;
+    for (unsigned seed : {1u, 2u, 3u}) {
+        const std::vector<double> fine = smooth_isotropic_field(nx, ny, nz, seed);
+        const Volume point = point_samples(fine, nx, ny, nz / k, k);
+        Volume thick(point.geometry);
+        for (std::size_t c = 0; c < nz / k; ++c)
+            for (std::size_t i = 0; i < nx * ny; ++i) {
+                const std::size_t z0 = c * k;
+                double acc = 0.0, weight = 0.0;
+                for (int o = -int(k) / 2; o <= int(k) / 2; ++o) {
+                    const long z = long(z0) + o;
+                    if (z < 0 || z >= long(nz)) continue;
+                    const double wgt = (std::abs(o) == int(k) / 2) ? 0.5 : 1.0;
+                    acc += wgt * fine[std::size_t(z) * nx * ny + i];
+                    weight += wgt;
+                }
+                thick.samples[c * nx * ny + i] = float(acc / weight);
             }
-            thick.samples[c * nx * ny + i] = float(acc / weight);
-        }
-    fft::PlanCache plans(1);
-    const double step = 1.0 / double(k);
-    const PowerSpectrum point_spectrum = measure_power_spectrum(point, {0, 1}, plans);
-    const PowerSpectrum thick_spectrum = measure_power_spectrum(thick, {0, 1}, plans);
-    const AxisPeriodogram point_axis = measure_axis_periodogram(point, 2, plans);
-    const AxisPeriodogram thick_axis = measure_axis_periodogram(thick, 2, plans);
-    const ProfileEstimate pe = estimate_slice_width(point_axis, 4.0, step, point_spectrum);
-    const ProfileEstimate te = estimate_slice_width(thick_axis, 4.0, step, thick_spectrum);
-    // An isotropic field: the model describes it (auto would use the filter, not fall back). Its spectrum is 300
-    // lines, lumpier than a real scan's: misfits of 0.16 and 0.19 here, about R6's largest (0.199).
-    CHECK(spectrum_misfit(point_axis, 4.0, step, pe.width, point_spectrum) < spectrum_model_misfit_limit);
-    CHECK(spectrum_misfit(thick_axis, 4.0, step, te.width, thick_spectrum) < spectrum_model_misfit_limit);
-    INFO("point: " << pe.width << " samples, thick: " << te.width << " samples");
-    // The box is 1 sample wide (the trapezoid of the thin slices is 4 mm wide). The estimate is biased thin on thick
-    // slices: the in-plane spectrum it compares with is measured on the averaged slices, smoothed too
-    // (docs/methods.md 4.2); within 0.3 of the truth, and apart from the point samples' estimate.
-    CHECK(pe.width <= 0.25);
-    CHECK(te.width >= 0.7);
-    CHECK(te.width <= 1.3);
-    CHECK(te.width - pe.width >= 0.5);
-    CHECK((pe.plausible_low <= pe.width && pe.width <= pe.plausible_high));
-    CHECK((te.plausible_low <= te.width && te.width <= te.plausible_high));
+        fft::PlanCache plans(1);
+        const double step = 1.0 / double(k);
+        const PowerSpectrum point_spectrum = measure_power_spectrum(point, {0, 1}, plans);
+        const PowerSpectrum thick_spectrum = measure_power_spectrum(thick, {0, 1}, plans);
+        const AxisPeriodogram point_axis = measure_axis_periodogram(point, 2, plans);
+        const AxisPeriodogram thick_axis = measure_axis_periodogram(thick, 2, plans);
+        const ProfileEstimate pe = estimate_slice_width(point_axis, 4.0, step, point_spectrum);
+        const ProfileEstimate te = estimate_slice_width(thick_axis, 4.0, step, thick_spectrum);
+        INFO("seed " << seed << ": point " << pe.width << " samples, thick " << te.width << " samples");
+        // An isotropic field: the model describes it (misfits 0.002 to 0.015 on the 20 seeds; auto would use the
+        // filter, not fall back).
+        CHECK(spectrum_misfit(point_axis, 4.0, step, pe.width, point_spectrum) < 0.1 * spectrum_model_misfit_limit);
+        CHECK(spectrum_misfit(thick_axis, 4.0, step, te.width, thick_spectrum) < 0.1 * spectrum_model_misfit_limit);
+        CHECK(pe.width <= 0.45);
+        CHECK(te.width >= 0.65);
+        CHECK(te.width <= 1.3);
+        CHECK(te.width - pe.width >= 0.4);
+        CHECK((pe.plausible_low <= pe.width && pe.width <= pe.plausible_high));
+        CHECK((te.plausible_low <= te.width && te.width <= te.plausible_high));
+    }
 }
 
 TEST_CASE("the slice profile estimate warns when a short axis cannot tell its thickness", "[resample][auto]") {
@@ -288,12 +269,15 @@ TEST_CASE("the slice profile estimate warns when a short axis cannot tell its th
 }
 
 TEST_CASE("the slice profile estimate does not take an object's extent on a short axis for a slice profile", "[resample][auto]") {
-    // Point samples every 8 mm (13 slices) of the isotropic field plus a smooth envelope 20 times its RMS, as a head
-    // sits in its field of view. Bin 1 of a 13-slice periodogram lies in the Hann window's main lobe around 0, where
-    // each beam's mean leaks in; read as the object's spectrum it made these point samples look 0.4 samples thick
-    // (and 1.35 with the envelope 50 times the RMS).
+    // Point samples every 8 mm (13 slices) of the smooth isotropic field plus a smooth envelope 20 or 50 times its
+    // RMS, as a head sits in its field of view. Bin 1 of a 13-slice periodogram lies in the Hann window's main lobe
+    // around 0, where each beam's mean leaks in; counted as the object's spectrum it makes these point samples
+    // look 0.65 samples thick with the envelope at 50 times. Without bin 1 the estimate is 0 at both amplitudes
+    // on each of 8 seeds. (Without it, the same 13 slices read 0 to 0.8 samples, median 0.4: on so
+    // short an axis the window's leakage from the steep low frequencies tilts the spectrum as a profile would;
+    // docs/methods.md 4.2.)
     const std::size_t nx = 48, ny = 48, nz = 104, k = 8;
-    const std::vector<double> fine = isotropic_field(nx, ny, nz);
+    const std::vector<double> fine = smooth_isotropic_field(nx, ny, nz);
     double sum_sq = 0.0;
     for (double v : fine) sum_sq += v * v;
     const double rms = std::sqrt(sum_sq / double(fine.size()));
@@ -372,3 +356,4 @@ TEST_CASE("the predicted error is zero for sinc on band-limited point samples an
     // (an integrand of at most 1 on either side) counts in full: at most two bins' worth, 2/1024.
     CHECK(predicted_relative_mse(linear, 4.0, step, 0.0, p) == Approx(expected).margin(2.0 / 1024.0));
 }
+
