@@ -337,8 +337,9 @@ struct Worker {
     clock_type::time_point start;
 };
 
+// The worker's pid, or -1 with `fork_error` the errno of a refused fork (a process or memory limit).
 pid_t spawn_worker(const BatchSettings& settings, const PipelineSpec& spec, const std::string& snapshot, std::size_t index, int threads,
-                   const std::string& report) {
+                   const std::string& report, int& fork_error) {
     // The worker runs the spec exactly as this batch read it (a snapshot, not the file again) on
     // exactly this input (not the globs again): what it computes cannot drift from the batch's plan.
     std::vector<std::string> args{settings.executable, "run", snapshot, "--spec-name", spec.file, "--spec-dir", spec.spec_dir};
@@ -357,13 +358,14 @@ pid_t spawn_worker(const BatchSettings& settings, const PipelineSpec& spec, cons
     argv.push_back(nullptr);
     const pid_t parent = getpid();
     const pid_t pid = fork();
+    fork_error = pid < 0 ? errno : 0;  // before the destructors of args and argv may change errno
     if (pid == 0) {
         prctl(PR_SET_PDEATHSIG, SIGTERM);  // a killed batch takes its workers with it
         if (getppid() != parent) _exit(1);
         execv(settings.executable.c_str(), argv.data());
         _exit(127);
     }
-    return pid;  // -1 with errno set when fork fails (a process or memory limit)
+    return pid;
 }
 
 volatile sig_atomic_t interrupted = 0;
@@ -464,18 +466,19 @@ json run_batch(const PipelineSpec& spec, const BatchSettings& settings) {
                 w.memory = estimate[w.index];
                 w.report = (scratch / ("input-" + std::to_string(w.index) + ".json")).string();
                 w.start = clock_type::now();
-                w.pid = spawn_worker(settings, spec, snapshot, w.index, memory.threads[w.index], w.report);
+                int fork_error = 0;
+                w.pid = spawn_worker(settings, spec, snapshot, w.index, memory.threads[w.index], w.report, fork_error);
                 if (w.pid >= 0) {
                     ++next;
                     in_use += w.memory;
                     running.push_back(w);
                     continue;
                 }
-                // The system refused another process: try again when a running worker has ended, and fail
-                // only this input when none is running (the rest of the batch still gets its chance).
+                // The system refused another process: try again when a running worker has ended. With none
+                // running, fail this input alone; the next one tries again (under a lasting limit, at once).
                 if (running.empty()) {
                     results[next] = {{"input", spec.inputs[next].label}, {"status", "failed"}, {"outputs", json::array()},
-                                     {"error", std::string("cannot start a worker process: ") + std::strerror(errno)},
+                                     {"error", std::string("cannot start a worker process: ") + std::strerror(fork_error)},
                                      {"memory_estimate_mib", mib_rounded_up(w.memory)}};
                     announce(results[next++], settings.run.quiet);
                     continue;
