@@ -122,7 +122,10 @@ std::string folder_stem(const std::string& path) {
 
 InputSource file_input(const std::string& path, const std::string& json_path) {
     std::error_code ec;
-    if (!fs::exists(path, ec)) throw UsageError(json_path + ": " + path + ": no such file");
+    const fs::file_status status = fs::status(path, ec);
+    // type none: stat failed otherwise than "not found" (a folder the user may not enter, a loop of links).
+    if (status.type() == fs::file_type::none) throw UsageError(json_path + ": " + path + ": cannot be reached: " + ec.message());
+    if (!fs::exists(status)) throw UsageError(json_path + ": " + path + ": no such file");
     // A folder is a DICOM series (tools/volume_io/dicom_series.hpp); its stem is the folder's name.
     if (fs::is_directory(path, ec)) return {path, json(), folder_stem(path), path};
     if (!fs::is_regular_file(path, ec)) throw UsageError(json_path + ": " + path + ": not a regular file or a DICOM folder");

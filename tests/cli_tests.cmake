@@ -423,8 +423,9 @@ set_tests_properties("nothing lost: SIGKILL mid-write and ulimit -f (tool and ba
 
 # A path behind a folder the user may not enter: the message names the permission, not a missing file.
 add_test(NAME "bad input: unreachable input and output folders (permission denied)"
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/unreachable_paths.sh ${BIN} ${WORK}/unreachable)
-set_tests_properties("bad input: unreachable input and output folders (permission denied)" PROPERTIES LABELS cli)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/unreachable_paths.sh ${BIN} ${WORK}/unreachable ${PROJECT_SOURCE_DIR}/pipelines)
+set_tests_properties("bad input: unreachable input and output folders (permission denied)" PROPERTIES LABELS cli
+  SKIP_RETURN_CODE 77 RESOURCE_LOCK uid-54321)
 
 # NRRD headers refused before ITK sees them (teem leaks on these error paths; found by fuzzing).
 file(WRITE ${BAD}/kinds-first.nrrd "NRRD0004\nkinds: domain domain domain\ntype: float\ndimension: 3\nsizes: 1 1 1\nencoding: ascii\n\n1\n")

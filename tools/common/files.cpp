@@ -64,6 +64,8 @@ void check_input_file(const std::string& path) {
     if (is_stdio(path)) return;
     std::error_code ec;
     const auto status = fs::status(path, ec);
+    // Type none: stat failed otherwise than "not found" (a folder the user may not enter, a loop of links, an I/O
+    // error). The file is not missing, so say what stat said.
     if (status.type() == fs::file_type::none) throw InputError(path, "cannot be reached: " + ec.message());
     if (!fs::exists(status)) throw InputError(path, "no such file");
     if (fs::is_directory(status)) throw InputError(path, "is a folder, not a file");
@@ -77,7 +79,7 @@ void check_output_path(const std::string& output, const std::vector<std::string>
     if (output.empty()) throw UsageError("-o: an output path is required");
     std::error_code ec;
     const fs::path folder = folder_of(output);
-    // A folder behind one the user may not enter (type none: EACCES) is not "missing": say what stat said.
+    // Type none, as in check_input_file: the folder is not missing.
     if (const auto status = fs::status(folder, ec); !fs::is_directory(status))
         throw InputError(output, "output folder " + folder.string() +
                                      (status.type() == fs::file_type::none ? " cannot be reached: " + ec.message()
