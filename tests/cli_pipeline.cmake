@@ -75,7 +75,8 @@ set_tests_properties("pipeline: the progress line says 1 output" PROPERTIES LABE
 add_test(NAME "pipeline: batch (workers, failures, summary, resume, provenance, memory budget)"
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pipeline_batch.sh ${BIN} ${BIN}/fovea-volume-compare ${WORK}/pipeline-batch
           ${PIPELINES} ${FOVEA_TEST_DATA})
-set_tests_properties("pipeline: batch (workers, failures, summary, resume, provenance, memory budget)" PROPERTIES LABELS "cli;realdata")
+set_tests_properties("pipeline: batch (workers, failures, summary, resume, provenance, memory budget)" PROPERTIES LABELS "cli;realdata"
+  RESOURCE_LOCK uid-54321)
 
 # pipelines/schema.json is generated from the tools' parameter tables; it must be current.
 add_test(NAME "pipeline: schema.json is what the tools declare"

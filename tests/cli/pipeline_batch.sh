@@ -63,24 +63,28 @@ mkdir glob && cp in/epi.nrrd glob/a.nrrd && cp in/chest.mha glob/b.mha && cp in/
 
 # When the system refuses a worker process (a process limit), the batch still ends with its summary: each
 # input that could not start is failed with the reason, and where a worker is running the batch waits for it
-# and tries again. RLIMIT_NPROC binds only users other than root, so this runs as an unused uid, from a copy
-# of the executable and inputs in a folder that uid may write (when run as root, as CI does).
-if [ "$(id -u)" -eq 0 ] && command -v setpriv >/dev/null && command -v prlimit >/dev/null; then
+# and tries again. RLIMIT_NPROC binds only users other than root, so this runs as an unused uid (54321, which
+# the ctest RESOURCE_LOCK uid-54321 keeps to one test at a time: the limit counts all of the uid's tasks), from
+# a copy of the executable and inputs in a folder under /tmp that uid can reach wherever the build tree is
+# (when run as root, as CI does, and the uid switch works).
+if [ "$(id -u)" -eq 0 ] && command -v prlimit >/dev/null && setpriv --reuid=54321 --regid=54321 --clear-groups true 2>/dev/null; then
   cage=$(mktemp -d /tmp/fovea-nproc.XXXXXX)
+  trap 'rm -rf "$cage"' EXIT
   cp "$bin/fovea-pipeline" "$spec" in/epi.nrrd in/chest.mha "$cage/"
   chmod 755 "$cage" && chown -R 54321:54321 "$cage"
   caged() {  # caged NPROC REPORT: the batch as uid 54321 with at most NPROC processes and threads of that uid
-    (cd "$cage" && setpriv --reuid=54321 --regid=54321 --clear-groups prlimit --nproc="$1" \
+    # Two workers of one thread each whatever the machine's cores (--threads 2), so that the counts hold.
+    (cd "$cage" && env HOME="$cage" TMPDIR="$cage" setpriv --reuid=54321 --regid=54321 --clear-groups prlimit --nproc="$1" \
        ./fovea-pipeline run slice-interpolation.json --input epi.nrrd --input chest.mha --set output_dir=out \
-       --jobs 2 --plan estimate --quiet --force --report "$2")
+       --jobs 2 --threads 2 --plan estimate --quiet --force --report "$2")
   }
   set +e; caged 1 nproc1.json 2>"$cage/nproc1.err"; rc=$?; set -e
-  [ $rc -eq 1 ] || { rm -rf "$cage"; fail "a batch that could start no worker exited $rc, not 1"; }
-  [ "$(count failed "$cage/nproc1.json")" -eq 2 ] && [ "$(grep -c 'cannot start a worker process: ' "$cage/nproc1.json")" -eq 2 ] \
-    || { cat "$cage/nproc1.err"; rm -rf "$cage"; fail "inputs whose worker could not start are not failed with the reason in the summary"; }
+  [ $rc -eq 1 ] || fail "a batch that could start no worker exited $rc, not 1 ($(cat "$cage/nproc1.err"))"
+  grep -q '"workers": 2' "$cage/nproc1.json" || fail "the limited batch did not plan 2 workers"
+  [ "$(count failed "$cage/nproc1.json")" -eq 2 ] && [ "$(grep -c 'cannot start a worker process: Resource temporarily unavailable' "$cage/nproc1.json")" -eq 2 ] \
+    || fail "inputs whose worker could not start are not failed with the reason in the summary ($(cat "$cage/nproc1.err"))"
   # Room for the batch and one worker: the second input starts when the first has ended.
-  caged 2 nproc2.json 2>"$cage/nproc2.err" || { cat "$cage/nproc2.err"; rm -rf "$cage"; fail "a batch with room for one worker at a time failed"; }
-  [ "$(count ok "$cage/nproc2.json")" -eq 2 ] || { rm -rf "$cage"; fail "a batch with room for one worker at a time did not run both inputs"; }
-  rm -rf "$cage"
+  caged 2 nproc2.json 2>"$cage/nproc2.err" || fail "a batch with room for one worker at a time failed: $(cat "$cage/nproc2.err")"
+  [ "$(count ok "$cage/nproc2.json")" -eq 2 ] || fail "a batch with room for one worker at a time did not run both inputs"
 fi
 echo "pipeline batch: ok"
