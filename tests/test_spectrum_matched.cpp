@@ -4,8 +4,10 @@
 // known slice profile, and is deterministic.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <random>
 #include <utility>
@@ -71,7 +73,8 @@ ResampleGrid magnify_z(const Geometry& g, double factor) {
 }
 
 // A uniform number in (0, 1) from mt19937's own output, which the standard fixes (its distributions it does
-// not): the test fields are the same with every standard library.
+// not): the test fields draw the same numbers with every standard library (std::log and std::cos may still
+// round differently, far below the tests' margins).
 double open_unit_interval(std::mt19937& rng) { return (double(rng()) + 0.5) / 4294967296.0; }
 
 // A Gaussian random field with an isotropic, smooth spectrum falling off like a scan's: white noise blurred by
@@ -185,51 +188,101 @@ TEST_CASE("the spectrum-matched filter of auto stays exact on band-limited volum
     CHECK(max_abs_difference(got, exact) <= bound + 1e-5 * max_abs(exact));
 }
 
+// Point samples and 1-sample box slices, 4 mm apart, of one seed's smooth isotropic field (48 x 48 x 4 slices
+// at 1 mm), and what the profile estimate makes of each.
+struct ProfileCase {
+    ProfileEstimate point, thick;
+    double point_misfit = 0.0, thick_misfit = 0.0;  // at the estimated widths
+};
+ProfileCase estimate_point_and_box_profiles(unsigned seed, std::size_t slices) {
+    const std::size_t nx = 48, ny = 48, k = 4, nz = slices * k;
+    const std::vector<double> fine = smooth_isotropic_field(nx, ny, nz, seed);
+    const Volume point = point_samples(fine, nx, ny, slices, k);
+    Volume thick(point.geometry);
+    for (std::size_t c = 0; c < slices; ++c)
+        for (std::size_t i = 0; i < nx * ny; ++i) {
+            double acc = 0.0, weight = 0.0;
+            for (int o = -int(k) / 2; o <= int(k) / 2; ++o) {
+                const long z = long(c * k) + o;
+                if (z < 0 || z >= long(nz)) continue;
+                const double wgt = (std::abs(o) == int(k) / 2) ? 0.5 : 1.0;
+                acc += wgt * fine[std::size_t(z) * nx * ny + i];
+                weight += wgt;
+            }
+            thick.samples[c * nx * ny + i] = float(acc / weight);
+        }
+    fft::PlanCache plans(1);
+    const double step = 1.0 / double(k);
+    const PowerSpectrum point_spectrum = measure_power_spectrum(point, {0, 1}, plans);
+    const PowerSpectrum thick_spectrum = measure_power_spectrum(thick, {0, 1}, plans);
+    const AxisPeriodogram point_axis = measure_axis_periodogram(point, 2, plans);
+    const AxisPeriodogram thick_axis = measure_axis_periodogram(thick, 2, plans);
+    ProfileCase out;
+    out.point = estimate_slice_width(point_axis, 4.0, step, point_spectrum);
+    out.thick = estimate_slice_width(thick_axis, 4.0, step, thick_spectrum);
+    out.point_misfit = spectrum_misfit(point_axis, 4.0, step, out.point.width, point_spectrum);
+    out.thick_misfit = spectrum_misfit(thick_axis, 4.0, step, out.thick.width, thick_spectrum);
+    return out;
+}
+
+// The bounds of the test below, which runs three of these seeds; this hidden test (fovea_unit_tests "[.sweep]")
+// runs seeds 1 to 20 and prints what docs/methods.md 4.2 quotes.
+void check_point_and_box_profiles(const ProfileCase& c) {
+    // An isotropic field: the model describes it (auto would use the filter, not fall back).
+    CHECK(c.point_misfit < 0.1 * spectrum_model_misfit_limit);
+    CHECK(c.thick_misfit < 0.1 * spectrum_model_misfit_limit);
+    CHECK(c.point.width <= 0.45);
+    CHECK(c.thick.width >= 0.65);
+    CHECK(c.thick.width <= 1.3);
+    CHECK(c.thick.width - c.point.width >= 0.4);
+    CHECK((c.point.plausible_low <= c.point.width && c.point.width <= c.point.plausible_high));
+    CHECK((c.thick.plausible_low <= c.thick.width && c.thick.width <= c.thick.plausible_high));
+}
+
 TEST_CASE("the slice profile estimate finds point samples and box slices of a synthetic scan", "[resample][auto]") {
     // A smooth-spectrum isotropic random field at 1 mm, sampled every 4 mm along z (48 slices) as points, or as
     // 4 mm box slices (the average of the 4 thin slices around each, half weights on the two end ones). The true
-    // widths are 0 and 1 sample. The estimate is a statistic of one field: the bounds below hold on each of 20
-    // seeds, where it read 0 to 0.4 samples on the points (median 0.2) and 0.7 to 0.95 on the boxes (median 0.85),
-    // biased thin on box slices (the in-plane spectrum it compares with is measured on the averaged slices,
-    // smoothed too; docs/methods.md 4.2) and at least 0.5 apart on each seed. Three of those seeds run here.
-    const std::size_t nx = 48, ny = 48, nz = 192, k = 4;
+    // widths are 0 and 1 sample. The estimate is a statistic of one field: the bounds hold on each of seeds 1 to
+    // 20 (the sweep below), where it read 0 to 0.4 samples on the points (median 0.2) and 0.7 to 0.95 on the
+    // boxes (median 0.85), biased thin on box slices (the in-plane spectrum it compares with is measured on the
+    // averaged slices, smoothed too; docs/methods.md 4.2), at least 0.5 apart, with misfits 0.002 to 0.015.
     for (unsigned seed : {1u, 2u, 3u}) {
-        const std::vector<double> fine = smooth_isotropic_field(nx, ny, nz, seed);
-        const Volume point = point_samples(fine, nx, ny, nz / k, k);
-        Volume thick(point.geometry);
-        for (std::size_t c = 0; c < nz / k; ++c)
-            for (std::size_t i = 0; i < nx * ny; ++i) {
-                const std::size_t z0 = c * k;
-                double acc = 0.0, weight = 0.0;
-                for (int o = -int(k) / 2; o <= int(k) / 2; ++o) {
-                    const long z = long(z0) + o;
-                    if (z < 0 || z >= long(nz)) continue;
-                    const double wgt = (std::abs(o) == int(k) / 2) ? 0.5 : 1.0;
-                    acc += wgt * fine[std::size_t(z) * nx * ny + i];
-                    weight += wgt;
-                }
-                thick.samples[c * nx * ny + i] = float(acc / weight);
-            }
-        fft::PlanCache plans(1);
-        const double step = 1.0 / double(k);
-        const PowerSpectrum point_spectrum = measure_power_spectrum(point, {0, 1}, plans);
-        const PowerSpectrum thick_spectrum = measure_power_spectrum(thick, {0, 1}, plans);
-        const AxisPeriodogram point_axis = measure_axis_periodogram(point, 2, plans);
-        const AxisPeriodogram thick_axis = measure_axis_periodogram(thick, 2, plans);
-        const ProfileEstimate pe = estimate_slice_width(point_axis, 4.0, step, point_spectrum);
-        const ProfileEstimate te = estimate_slice_width(thick_axis, 4.0, step, thick_spectrum);
-        INFO("seed " << seed << ": point " << pe.width << " samples, thick " << te.width << " samples");
-        // An isotropic field: the model describes it (misfits 0.002 to 0.015 on the 20 seeds; auto would use the
-        // filter, not fall back).
-        CHECK(spectrum_misfit(point_axis, 4.0, step, pe.width, point_spectrum) < 0.1 * spectrum_model_misfit_limit);
-        CHECK(spectrum_misfit(thick_axis, 4.0, step, te.width, thick_spectrum) < 0.1 * spectrum_model_misfit_limit);
-        CHECK(pe.width <= 0.45);
-        CHECK(te.width >= 0.65);
-        CHECK(te.width <= 1.3);
-        CHECK(te.width - pe.width >= 0.4);
-        CHECK((pe.plausible_low <= pe.width && pe.width <= pe.plausible_high));
-        CHECK((te.plausible_low <= te.width && te.width <= te.plausible_high));
+        INFO("seed " << seed);
+        check_point_and_box_profiles(estimate_point_and_box_profiles(seed, 48));
     }
+}
+
+TEST_CASE("the slice profile estimate over 20 seeds (the bounds of the test above)", "[.sweep]") {
+    std::vector<double> point, thick;
+    std::size_t point_misses = 0, thick_misses = 0;  // plausible ranges without the true width
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+        const ProfileCase c = estimate_point_and_box_profiles(seed, 48);
+        std::printf("seed %2u: point %.2f [%.2f, %.2f] misfit %.3f; box %.2f [%.2f, %.2f] misfit %.3f\n", seed,
+                    c.point.width, c.point.plausible_low, c.point.plausible_high, c.point_misfit, c.thick.width,
+                    c.thick.plausible_low, c.thick.plausible_high, c.thick_misfit);
+        point.push_back(c.point.width);
+        thick.push_back(c.thick.width);
+        point_misses += c.point.plausible_low > 0.0;
+        thick_misses += c.thick.plausible_high < 1.0 || c.thick.plausible_low > 1.0;
+        INFO("seed " << seed);
+        check_point_and_box_profiles(c);
+    }
+    std::sort(point.begin(), point.end());
+    std::sort(thick.begin(), thick.end());
+    std::printf("point: %.2f to %.2f, median %.2f; box: %.2f to %.2f, median %.2f; ranges missing the truth: point %zu, "
+                "box %zu of 20\n", point.front(), point.back(), 0.5 * (point[9] + point[10]), thick.front(), thick.back(),
+                0.5 * (thick[9] + thick[10]), point_misses, thick_misses);
+    // 13 point samples 8 mm apart, as Colin27's at k = 8 (the envelope test below, without its envelope).
+    std::vector<double> short_axis;
+    for (unsigned seed = 1; seed <= 8; ++seed) {
+        const Volume v = point_samples(smooth_isotropic_field(48, 48, 104, seed), 48, 48, 13, 8);
+        fft::PlanCache plans(1);
+        short_axis.push_back(
+            estimate_slice_width(measure_axis_periodogram(v, 2, plans), 8.0, 1.0 / 8.0, measure_power_spectrum(v, {0, 1}, plans)).width);
+        std::printf("13 slices 8 mm apart, seed %u: %.2f\n", seed, short_axis.back());
+    }
+    std::sort(short_axis.begin(), short_axis.end());
+    std::printf("13 slices: %.2f to %.2f, median %.2f\n", short_axis.front(), short_axis.back(), 0.5 * (short_axis[3] + short_axis[4]));
 }
 
 TEST_CASE("the slice profile estimate warns when a short axis cannot tell its thickness", "[resample][auto]") {
@@ -273,7 +326,7 @@ TEST_CASE("the slice profile estimate does not take an object's extent on a shor
     // RMS, as a head sits in its field of view. Bin 1 of a 13-slice periodogram lies in the Hann window's main lobe
     // around 0, where each beam's mean leaks in; counted as the object's spectrum it makes these point samples
     // look 0.65 samples thick with the envelope at 50 times. Without bin 1 the estimate is 0 at both amplitudes
-    // on each of 8 seeds. (Without it, the same 13 slices read 0 to 0.8 samples, median 0.4: on so
+    // on each of seeds 1 to 8. (The same 13 slices without the envelope read 0 to 0.8 samples, median 0.4: on so
     // short an axis the window's leakage from the steep low frequencies tilts the spectrum as a profile would;
     // docs/methods.md 4.2.)
     const std::size_t nx = 48, ny = 48, nz = 104, k = 8;
