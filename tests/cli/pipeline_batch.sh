@@ -73,18 +73,25 @@ if [ "$(id -u)" -eq 0 ] && command -v prlimit >/dev/null && setpriv --reuid=5432
   cp "$bin/fovea-pipeline" "$spec" in/epi.nrrd in/chest.mha "$cage/"
   chmod 755 "$cage" && chown -R 54321:54321 "$cage"
   caged() {  # caged NPROC REPORT: the batch as uid 54321 with at most NPROC processes and threads of that uid
-    # Two workers of one thread each whatever the machine's cores (--threads 2), so that the counts hold.
-    (cd "$cage" && env HOME="$cage" TMPDIR="$cage" setpriv --reuid=54321 --regid=54321 --clear-groups prlimit --nproc="$1" \
+    # Two workers of one thread each whatever the machine's cores (--threads 2), so that the counts hold. Under
+    # the sanitizers LeakSanitizer's exit check forks a tracer, which the limit refuses: no leak check here.
+    (cd "$cage" && env HOME="$cage" TMPDIR="$cage" ASAN_OPTIONS=detect_leaks=0 setpriv --reuid=54321 --regid=54321 --clear-groups prlimit --nproc="$1" \
        ./fovea-pipeline run slice-interpolation.json --input epi.nrrd --input chest.mha --set output_dir=out \
        --jobs 2 --threads 2 --plan estimate --quiet --force --report "$2")
   }
-  set +e; caged 1 nproc1.json 2>"$cage/nproc1.err"; rc=$?; set -e
-  [ $rc -eq 1 ] || fail "a batch that could start no worker exited $rc, not 1 ($(cat "$cage/nproc1.err"))"
-  grep -q '"workers": 2' "$cage/nproc1.json" || fail "the limited batch did not plan 2 workers"
-  [ "$(count failed "$cage/nproc1.json")" -eq 2 ] && [ "$(grep -c 'cannot start a worker process: Resource temporarily unavailable' "$cage/nproc1.json")" -eq 2 ] \
-    || fail "inputs whose worker could not start are not failed with the reason in the summary ($(cat "$cage/nproc1.err"))"
-  # Room for the batch and one worker: the second input starts when the first has ended.
-  caged 2 nproc2.json 2>"$cage/nproc2.err" || fail "a batch with room for one worker at a time failed: $(cat "$cage/nproc2.err")"
-  [ "$(count ok "$cage/nproc2.json")" -eq 2 ] || fail "a batch with room for one worker at a time did not run both inputs"
+  # The counts assume one task per process at start: a build whose libraries start threads when they load
+  # (the sanitizer build links log4cplus, which starts a pool) skips these cases.
+  if (cd "$cage" && setpriv --reuid=54321 --regid=54321 --clear-groups prlimit --nproc=1 ./fovea-pipeline --version >/dev/null 2>&1); then
+    set +e; caged 1 nproc1.json 2>"$cage/nproc1.err"; rc=$?; set -e
+    [ $rc -eq 1 ] || fail "a batch that could start no worker exited $rc, not 1 ($(cat "$cage/nproc1.err"))"
+    grep -q '"workers": 2' "$cage/nproc1.json" || fail "the limited batch did not plan 2 workers"
+    [ "$(count failed "$cage/nproc1.json")" -eq 2 ] && [ "$(grep -c 'cannot start a worker process: Resource temporarily unavailable' "$cage/nproc1.json")" -eq 2 ] \
+      || fail "inputs whose worker could not start are not failed with the reason in the summary ($(cat "$cage/nproc1.err"))"
+    # Room for the batch and one worker: the second input starts when the first has ended.
+    caged 2 nproc2.json 2>"$cage/nproc2.err" || fail "a batch with room for one worker at a time failed: $(cat "$cage/nproc2.err")"
+    [ "$(count ok "$cage/nproc2.json")" -eq 2 ] || fail "a batch with room for one worker at a time did not run both inputs"
+  else
+    echo "pipeline batch: process-limit cases skipped: this build starts threads as it loads"
+  fi
 fi
 echo "pipeline batch: ok"
