@@ -326,9 +326,8 @@ TEST_CASE("the slice profile estimate does not take an object's extent on a shor
     // RMS, as a head sits in its field of view. Bin 1 of a 13-slice periodogram lies in the Hann window's main lobe
     // around 0, where each beam's mean leaks in; counted as the object's spectrum it makes these point samples
     // look 0.65 samples thick with the envelope at 50 times. Without bin 1 the estimate is 0 at both amplitudes
-    // on each of seeds 1 to 8. (The same 13 slices without the envelope read 0 to 0.8 samples, median 0.4: on so
-    // short an axis the window's leakage from the steep low frequencies tilts the spectrum as a profile would;
-    // docs/methods.md 4.2.)
+    // on each of seeds 1 to 8. (The same 13 slices without the envelope read 0 to 0.8 samples, median 0.4, on
+    // so short an axis; docs/methods.md 4.2.)
     const std::size_t nx = 48, ny = 48, nz = 104, k = 8;
     const std::vector<double> fine = smooth_isotropic_field(nx, ny, nz);
     double sum_sq = 0.0;
