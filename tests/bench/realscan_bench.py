@@ -8,8 +8,9 @@ largest spacing; the last axis when they are equal) and is interpolated back ont
 along the slice axis, origin at the first kept slice). Two models of the kept slices:
   point  the kept slices are the original slices; only the dropped slices are scored;
   thick  each kept slice is the box average of the k thin slices centred on it (half weights on the two end
-         slices for even k), as a thick-slice reconstruction; every slice is scored. The file records the slab
-         width (NRRD thicknesses), as a thick-slice series records its slice thickness.
+         slices for even k), as a thick-slice reconstruction; every slice is scored.
+Each file records its slice thickness (NRRD thicknesses), as a series records it (DICOM SliceThickness): the slab
+width k*s for thick, the thin slices' own s for point (both assume a thin slice is as thick as its spacing).
 One coarse gap at each end (and any slice past the last kept one) is left out of the score. Scores: PSNR with
 the original volume's value range (max - min) as peak, and RMS(error) / RMS(reference) over the scored slices.
 
@@ -362,11 +363,11 @@ def make_kept(original, out_path, axis, k, model):
     out.SetOrigin(image.GetOrigin())  # the first kept slice is slice 0
     out.SetDirection(image.GetDirection())
     sitk.WriteImage(out, out_path, False)
-    thickness = None
-    if model == "thick":
-        # A thick-slice series says how thick its slices are (DICOM SliceThickness); here the NRRD field.
-        thickness = k * image.GetSpacing()[axis]
-        record_thickness(out_path, axis, thickness)
+    # A series says how thick its slices are (DICOM SliceThickness); here the NRRD field. Both models rest on
+    # one assumption, that a thin slice is as thick as its spacing: a thick slab of k of them is k times that,
+    # a kept thin slice (point) keeps its own. The `estimated` rows ignore the field.
+    thickness = (k if model == "thick" else 1) * image.GetSpacing()[axis]
+    record_thickness(out_path, axis, thickness)
     return {"count": len(kept), "indices_first_last": [kept[0], kept[-1]], "spacing": spacing,
             "origin": list(image.GetOrigin()), "pixel_type": out.GetPixelIDTypeAsString(),
             "header_thickness_mm": thickness}
@@ -1218,8 +1219,7 @@ def write_markdown(results, path, out_dir):
     gaps = results.get("gaps", [])
     L += ["## The gap to close: fovea's default minus the best fixed method", "",
           f"PSNR of `resample-iso` with no method options (`--method auto`: the spectrum-matched filter, "
-          f"docs/methods.md 4.2; the slice thickness from the kept file's header where it has one, the thick rows here, "
-          f"else estimated) minus the best PSNR of any fixed method of the same row (fovea's fixed methods and the "
+          f"docs/methods.md 4.2; the slice thickness from the kept file's header) minus the best PSNR of any fixed method of the same row (fovea's fixed methods and the "
           f"peers). **The target is >= {GAP_TARGET_DB} dB in every row**; rows below it are in bold. *estimated*: "
           f"`--slice-thickness estimate` (the header ignored), minus the same best; the thickness each used, "
           f"*(warned)* where resample-iso warned that other thicknesses fit the data about as well as the "
@@ -1249,8 +1249,10 @@ def write_markdown(results, path, out_dir):
           "scored. **thick**: kept slice c is the average of slices c-h..c+h (k odd: h = (k-1)/2, weights 1/k; k even: "
           "h = k/2, weights 1/k and 1/(2k) on the two end slices), float32, as a thick-slice reconstruction of slab "
           "width k*s; every slice is scored. At the ends of the volume the average is truncated and renormalised. "
-          "The thick files record that slab width in the NRRD `thicknesses` field, as a thick-slice series records its "
-          "slice thickness (DICOM SliceThickness); the point files record none (their profile is estimated).",
+          "Each file records its slice thickness in the NRRD `thicknesses` field, as a series records it (DICOM "
+          "SliceThickness): k*s for thick, s for point (a kept thin slice keeps its own thickness). Both rest on one "
+          "assumption, that a thin slice is as thick as its spacing. The *estimated* column ignores the field, as "
+          "for a file that records no thickness (SimpleITK's and ITK's NRRD writers write none; MetaImage has no field).",
           "- Scored slices: from slice k (the second kept slice) to the last kept slice but one: one coarse gap at each "
           "end, and any slice past the last kept one, is left out.",
           "- **PSNR** = 20 log10(peak / RMSE) with peak = max - min of the original volume (after the crop below); "
