@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <unistd.h>
 
 #include "test_data.hpp"
@@ -25,6 +26,11 @@ fs::path scratch() {
         return d;
     }();
     return dir;
+}
+
+std::string read_text(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 // Oblique (rotated about two axes), anisotropic, off-centre, odd sizes.
@@ -289,7 +295,7 @@ TEST_CASE("a MetaImage header with every field MetaIO knows, CRLF and metadata r
     CHECK(loaded.volume.metadata.at("fovea_note") == "kept");
 }
 
-TEST_CASE("NRRD slice thicknesses reach the metadata and are not written back", "[io]") {
+TEST_CASE("NRRD slice thicknesses reach the metadata, the NRRD writer keeps them and MetaImage has no field", "[io]") {
     const fs::path in = scratch() / "thick.nrrd";
     {
         std::ofstream f(in, std::ios::binary);
@@ -305,5 +311,17 @@ TEST_CASE("NRRD slice thicknesses reach the metadata and are not written back", 
     CHECK(v.metadata.count("NRRD_thicknesses[0]") == 0);  // nan: no thickness
     const fs::path out = scratch() / "thick-copy.nrrd";
     io::write_volume(v, out.string());
-    CHECK(io::read_volume(out.string()).volume.metadata.count("NRRD_thicknesses[2]") == 0);
+    const Volume copy = io::read_volume(out.string()).volume;
+    CHECK(io::slice_thickness(copy.metadata, 2) == 3.5);
+    CHECK(!io::slice_thickness(copy.metadata, 0));
+    CHECK(read_text(out).find("\nthicknesses: nan nan 3.5\n") != std::string::npos);
+    const fs::path mha = scratch() / "thick-copy.mha";
+    io::write_volume(v, mha.string());
+    CHECK(read_text(mha).find("thickness") == std::string::npos);
+    CHECK(io::read_volume(mha.string()).volume.metadata.count("NRRD_thicknesses[2]") == 0);
+    Volume resampled = v;
+    io::drop_slice_thickness(resampled.metadata);
+    const fs::path dropped = scratch() / "thick-dropped.nrrd";
+    io::write_volume(resampled, dropped.string());
+    CHECK(read_text(dropped).find("thicknesses") == std::string::npos);
 }

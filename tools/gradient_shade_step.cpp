@@ -501,6 +501,7 @@ Volume GradientShadeStep::run(ToolContext& ctx, Volume input, const std::string&
     }
     if (!opt.gradient_out.empty()) {
         io::VectorVolume vectors{g.geometry, std::move(g.vectors), input.metadata};
+        io::drop_slice_thickness(vectors.metadata);  // a derived volume, maybe on another grid (--like, --spacing)
         vectors.metadata["fovea_gradient_estimator"] = label;
         vectors.metadata["fovea_gradient_units"] = "input units per mm, physical (LPS) components";
         io::write_vector_volume(vectors, opt.gradient_out, io::WriteOptions{io::PixelType::float32, opt.volume_out.compress.on, opt.volume_out.compress.level, ctx.threads()}, ctx.provenance());
@@ -508,6 +509,7 @@ Volume GradientShadeStep::run(ToolContext& ctx, Volume input, const std::string&
     }
     if (!opt.magnitude_out.empty()) {
         g.magnitude.metadata = input.metadata;
+        io::drop_slice_thickness(g.magnitude.metadata);
         g.magnitude.metadata["fovea_gradient_estimator"] = label;
         g.magnitude.metadata["fovea_gradient_units"] = "input units per mm";
         io::write_volume_output(ctx, g.magnitude, opt.magnitude_out, opt.volume_out);

@@ -139,7 +139,7 @@ Volume ResampleIsoStep::run_labels(ToolContext& ctx, Volume input, const std::st
         so.method);
     input = Volume();
     result.volume.metadata["fovea_resample_method"] = "labels:" + so.method;
-    for (int a = 0; a < 3; ++a) result.volume.metadata.erase("NRRD_thicknesses[" + std::to_string(a) + "]");
+    io::drop_slice_thickness(result.volume.metadata);
     if (!output_path.empty()) {
         auto stage = ctx.stage("write");
         io::VolumeOutputOptions out = opt.out;
@@ -218,7 +218,7 @@ Volume ResampleIsoStep::run(ToolContext& ctx, Volume input, const std::string& i
     Volume& output = result.volume;
     output.metadata = std::move(metadata);
     output.metadata["fovea_resample_method"] = opt.method == "cubic" || opt.method == "lanczos" ? kernel_for_method(so).spec() : opt.method;
-    for (int a = 0; a < 3; ++a) output.metadata.erase("NRRD_thicknesses[" + std::to_string(a) + "]");
+    io::drop_slice_thickness(output.metadata);
 
     nlohmann::json steps = nlohmann::json::array();
     for (const auto& s : result.steps) {

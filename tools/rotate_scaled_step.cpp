@@ -199,6 +199,7 @@ Volume rotate_scaled_labels(ToolContext& ctx, const RotateScaledOptions& opt, co
     for (std::size_t i = 0; i < outside.size(); ++i)
         if (outside[i]) result.volume.samples[i] = fill, ++filled;
     if (filled == outside.size()) ctx.warn("no output sample lies inside the input: the output is all --fill");
+    io::drop_slice_thickness(result.volume.metadata);
     result.volume.metadata["fovea_rotate_method"] = "labels:" + method;
     ctx.report_extra()["method"] = "labels:" + method;
     ctx.report_extra()["inside_fraction"] = 1.0 - double(filled) / double(std::max<std::size_t>(1, outside.size()));
@@ -254,6 +255,7 @@ Volume rotate_scaled(ToolContext& ctx, const RotateScaledOptions& opt, Volume in
             throw InputError(culprit, e.what());
         }
     }();
+    io::drop_slice_thickness(out.metadata);
     out.metadata["fovea_rotate_method"] = opt.method;
     ctx.report_extra()["method"] = opt.method;
     ctx.report_extra()["inside_fraction"] = double(rep.inside_samples) / double(std::max<std::size_t>(1, grid.voxel_count()));

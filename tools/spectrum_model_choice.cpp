@@ -10,24 +10,15 @@
 #include "libresample/kernels.hpp"
 #include "tools/common/errors.hpp"
 #include "tools/common/message_numbers.hpp"
+#include "tools/volume_io/slice_thickness.hpp"
 
 namespace fovea {
 
 const char* const slice_thickness_help =
-    "auto: method auto's slice profile width from the header (NRRD thicknesses), else estimated from the spectra; "
-    "estimate; or MM (0 = point samples)";
+    "auto: method auto's slice profile width from the header (NRRD thicknesses, DICOM SliceThickness), else estimated "
+    "from the spectra; estimate; or MM (0 = point samples)";
 
 namespace {
-
-// Header slice thickness along `axis` (NRRD thicknesses, as ITK's reader names it), if finite and > 0.
-std::optional<double> header_thickness(const Volume& v, int axis) {
-    const auto it = v.metadata.find("NRRD_thicknesses[" + std::to_string(axis) + "]");
-    if (it == v.metadata.end()) return std::nullopt;
-    char* end = nullptr;
-    const double t = std::strtod(it->second.c_str(), &end);
-    if (end == it->second.c_str() || !std::isfinite(t) || t <= 0.0) return std::nullopt;
-    return t;
-}
 
 std::optional<double> thickness_option(const std::string& text) {
     if (text == "auto" || text == "estimate") return std::nullopt;
@@ -118,7 +109,7 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
         std::string source;
         nlohmann::json estimate;
         std::optional<std::string> uncertain;  // warned only where the filter uses the estimate
-        const std::optional<double> header = header_thickness(input, a);
+        const std::optional<double> header = io::slice_thickness(input.metadata, a);
         if (given) {
             width_mm = *given, source = "--slice-thickness";
         } else if (header && thickness_text == "auto") {

@@ -130,6 +130,24 @@ for name, kwargs in (("plain", {}), ("rle", {"compress": True})):
         auto = json.load(open(rep))["results"]["auto"]
         ok = any(str(v.get("slice_thickness_source", "")).startswith("header") for v in auto.values())
     check(ok, f"{name}: resample-iso's auto takes SliceThickness as the slice profile ({r.stderr.strip()[:120]})")
+    # Converted to NRRD it keeps it (the `thicknesses` field), so auto reads the same profile from the copy;
+    # resampled, it has none (the input's profile does not describe the output's slices).
+    converted = os.path.join(WORK, os.path.basename(folder) + ".nrrd")
+    thick = nrrd.read_header(converted).get("thicknesses")
+    check(thick is not None and np.isnan(thick[:2]).all() and abs(thick[2] - float(f"{spacing[2]:.4f}")) < 1e-9,
+          f"{name}: the NRRD copy records SliceThickness as its thicknesses ({thick})")
+    r = run("resample-iso", converted, "-o", os.path.join(WORK, name + "-copy-iso.nrrd"), "--spacing", "3.5", "--report", rep)
+    ok = r.returncode == 0
+    if ok:
+        auto = json.load(open(rep))["results"]["auto"]
+        ok = any(str(v.get("slice_thickness_source", "")).startswith("header") for v in auto.values())
+    check(ok, f"{name}: resample-iso's auto takes the copy's thicknesses as the slice profile ({r.stderr.strip()[:120]})")
+    check("thicknesses" not in nrrd.read_header(os.path.join(WORK, name + "-copy-iso.nrrd")),
+          f"{name}: resample-iso's output records no slice thickness")
+    rotated = os.path.join(WORK, name + "-copy-rotated.nrrd")
+    r = run("rotate-scaled", converted, "-o", rotated, "--rotate", "0,0,10")
+    check(r.returncode == 0 and "thicknesses" not in nrrd.read_header(rotated),
+          f"{name}: rotate-scaled's output records no slice thickness ({r.stderr.strip()[:120]})")
     # dcm2niix, the field's reference converter: the same grid and the same voxels (compared in world space).
     d2n = shutil.which("dcm2niix", path=os.path.dirname(sys.executable)) or shutil.which("dcm2niix")
     out_dir = os.path.join(WORK, name + "-dcm2niix")

@@ -58,8 +58,8 @@ bool is_nifti_field(const std::string& key, const std::string& value) {
 Metadata string_entries(const itk::MetaDataDictionary& dict, bool nifti) {
     Metadata out;
     for (const auto& key : dict.GetKeys()) {
-        // ITK's NRRD reader keeps per-axis slice thicknesses as doubles; resample-iso --method auto reads them.
-        // Format keys, so no writer copies them onto a resampled volume.
+        // ITK's NRRD reader keeps per-axis slice thicknesses as doubles; resample-iso --method auto reads them
+        // (slice_thickness.hpp).
         if (double thickness = 0.0; key.rfind("NRRD_thicknesses[", 0) == 0 && itk::ExposeMetaData<double>(dict, key, thickness)) {
             char text[32];
             std::snprintf(text, sizeof text, "%.17g", thickness);
@@ -579,12 +579,11 @@ VolumeFileInfo dicom_info(const std::string& folder, dicom::Series& series) {
         throw InputError(folder, "bad geometry: " + problem);
     info.metadata["DICOM_SeriesInstanceUID"] = series.uid;
     if (!series.description.empty()) info.metadata["DICOM_SeriesDescription"] = series.description;
-    // The slice profile for resample-iso --method auto, under the key the NRRD reader uses (a format key: not
-    // written to outputs).
+    // The slice profile for resample-iso --method auto, under the key the NRRD reader uses (slice_thickness.hpp).
     if (series.slice_thickness > 0) {
         char text[32];
         std::snprintf(text, sizeof text, "%.17g", series.slice_thickness);
-        info.metadata["NRRD_thicknesses[2]"] = text;
+        info.metadata[slice_thickness_key(2)] = text;
     }
     info.geometry_source = "DICOM " + counted(series.files.size(), "slice") + " sorted along the normal";
     info.warnings = series.warnings;
@@ -645,7 +644,7 @@ Metadata output_metadata(const Metadata& own, const Metadata& extra) {
     Metadata out;
     for (const Metadata* m : {&own, &extra})
         for (const auto& [key, value] : *m)
-            if (!is_format_key(key)) out[key] = value;
+            if (!is_format_key(key) || is_slice_thickness_key(key)) out[key] = value;
     return out;
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "libresample/volume.hpp"
+#include "tools/volume_io/slice_thickness.hpp"
 
 namespace fovea::io {
 

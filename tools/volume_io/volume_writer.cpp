@@ -20,6 +20,7 @@
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
 #include "tools/volume_io/deflate_codec.hpp"
+#include "tools/volume_io/slice_thickness.hpp"
 
 namespace fovea::io {
 namespace {
@@ -308,6 +309,19 @@ std::string vector_text(const Vec3& v) {
     return out;
 }
 
+// The `thicknesses` field from the metadata's slice thicknesses (slice_thickness.hpp), nan where an axis has
+// none; empty when no axis has one. A vector volume's component axis comes first and has none.
+std::string thicknesses_field(const Metadata& metadata, bool vector) {
+    std::string values = vector ? " nan" : "";
+    bool any = false;
+    for (int a = 0; a < 3; ++a) {
+        const std::optional<double> t = slice_thickness(metadata, a);
+        values += " " + (t ? number_text(*t) : std::string("nan"));
+        any = any || t.has_value();
+    }
+    return any ? "thicknesses:" + values + "\n" : std::string();
+}
+
 // components > 1: a vector volume, the components as NRRD's first (fastest) axis, of kind "vector".
 std::string nrrd_header(const Geometry& g, int components, const Metadata& metadata, PixelType type, bool compress,
                         const std::string& data_file) {
@@ -321,8 +335,10 @@ std::string nrrd_header(const Geometry& g, int components, const Metadata& metad
     h += vector ? "\nkinds: vector domain domain domain\nendian: little\n" : "\nkinds: domain domain domain\nendian: little\n";
     h += std::string("encoding: ") + (compress ? "gzip" : "raw") + "\n";
     h.append("space origin: ").append(vector_text(g.origin)).append("\n");
+    if (const std::string t = thicknesses_field(metadata, vector); !t.empty()) h += t;
     if (!data_file.empty()) h += "data file: " + data_file + "\n";
     for (const auto& [key, value] : metadata) {
+        if (is_slice_thickness_key(key)) continue;  // a field of its own (above)
         // teem cannot read a key holding ":=" or a line break back; such a key is not a NRRD key.
         if (key.empty() || key.find(":=") != std::string::npos || key.find_first_of("\r\n") != std::string::npos) continue;
         h += key + ":=" + nrrd_escaped(value) + "\n";
@@ -387,7 +403,10 @@ std::string metaimage_header(const Geometry& g, int components, const Metadata& 
     h.append("\nElementSpacing = ").append(numbers_text({g.spacing[0], g.spacing[1], g.spacing[2]}, " ")).append("\n");
     for (const auto& [key, value] : metadata) {
         // fovea's MetaImage reader (and MetaIO) take a line as "Key = value": keys are single words here.
-        if (key.empty() || metaimage_reserved(key) || key.find_first_of(" \t=\r\n") != std::string::npos) continue;
+        // MetaImage has no field for a slice thickness.
+        if (key.empty() || metaimage_reserved(key) || is_slice_thickness_key(key) ||
+            key.find_first_of(" \t=\r\n") != std::string::npos)
+            continue;
         std::string one_line = value;
         std::replace(one_line.begin(), one_line.end(), '\n', ' ');
         one_line.erase(std::remove(one_line.begin(), one_line.end(), '\r'), one_line.end());
