@@ -1252,7 +1252,7 @@ def write_markdown(results, path, out_dir):
           "Each file records its slice thickness in the NRRD `thicknesses` field, as a series records it (DICOM "
           "SliceThickness): k*s for thick, s for point (a kept thin slice keeps its own thickness). Both rest on one "
           "assumption, that a thin slice is as thick as its spacing. The *estimated* column ignores the field, as "
-          "for a file that records no thickness (SimpleITK's and ITK's NRRD writers write none; MetaImage has no field).",
+          "for a file that records no thickness (MetaImage and NIfTI have no field for it).",
           "- Scored slices: from slice k (the second kept slice) to the last kept slice but one: one coarse gap at each "
           "end, and any slice past the last kept one, is left out.",
           "- **PSNR** = 20 log10(peak / RMSE) with peak = max - min of the original volume (after the crop below); "
