@@ -312,14 +312,15 @@ std::string vector_text(const Vec3& v) {
 // The `thicknesses` field from the metadata's slice thicknesses (slice_thickness.hpp), nan where an axis has
 // none; empty when no axis has one. A vector volume's component axis comes first and has none.
 std::string thicknesses_field(const Metadata& metadata, bool vector) {
-    std::string values = vector ? " nan" : "";
+    std::string field("thicknesses:");
+    if (vector) field.append(" nan");
     bool any = false;
     for (int a = 0; a < 3; ++a) {
         const std::optional<double> t = slice_thickness(metadata, a);
-        values += " " + (t ? number_text(*t) : std::string("nan"));
+        field.append(" ").append(t ? number_text(*t) : std::string("nan"));
         any = any || t.has_value();
     }
-    return any ? "thicknesses:" + values + "\n" : std::string();
+    return any ? field.append("\n") : std::string();
 }
 
 // components > 1: a vector volume, the components as NRRD's first (fastest) axis, of kind "vector".
