@@ -473,7 +473,7 @@ set_tests_properties("resample: auto falls back to sinc where the in-plane spect
 add_test(NAME "resample: auto takes the slice thickness from the NRRD header"
   COMMAND sh -c "\"${BIN}/fovea-volume-convert\" \"${FOVEA_TEST_DATA}/ct_chest_ctchest4.nrrd\" -o \"${WORK}/auto-thick.nhdr\" && sed -i 's/^kinds:/thicknesses: nan nan 10\\nkinds:/' \"${WORK}/auto-thick.nhdr\" && \"${BIN}/resample-iso\" \"${WORK}/auto-thick.nhdr\" -o \"${WORK}/auto-thick-out.nrrd\" --spacing 3.046876,3.046876,5 --report - --quiet && \"${BIN}/resample-iso\" \"${WORK}/auto-thick.nhdr\" -o \"${WORK}/auto-point-out.nrrd\" --spacing 3.046876,3.046876,5 --slice-thickness 0 --quiet && ! \"${BIN}/fovea-volume-compare\" \"${WORK}/auto-thick-out.nrrd\" \"${WORK}/auto-point-out.nrrd\" --ignore-metadata > /dev/null")
 set_tests_properties("resample: auto takes the slice thickness from the NRRD header"
-  PROPERTIES LABELS "cli;realdata" PASS_REGULAR_EXPRESSION "\"slice_thickness_source\": \"header \\(NRRD thicknesses\\)\"")
+  PROPERTIES LABELS "cli;realdata" PASS_REGULAR_EXPRESSION "\"slice_thickness_source\": \"header \\(NRRD thicknesses")
 
 # NIfTI against nibabel (issue 19): grids (sform, qform, neither, disagreeing, sheared), scaling, byte order,
 # voxels, resampled outputs' affines, a .nii.gz input's pipeline stem, hostile files. nibabel from PyPI.

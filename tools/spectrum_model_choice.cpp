@@ -15,8 +15,8 @@
 namespace fovea {
 
 const char* const slice_thickness_help =
-    "auto: method auto's slice profile width from the header (NRRD thicknesses, DICOM SliceThickness), else estimated "
-    "from the spectra; estimate; or MM (0 = point samples)";
+    "auto: method auto's slice profile width from the header (NRRD thicknesses, DICOM SliceThickness, a NIfTI's BIDS "
+    "sidecar SliceThickness), else estimated from the spectra; estimate; or MM (0 = point samples)";
 
 namespace {
 
@@ -113,7 +113,7 @@ SpectrumModelChoice choose_spectrum_models(const Volume& input, const std::array
         if (given) {
             width_mm = *given, source = "--slice-thickness";
         } else if (header && thickness_text == "auto") {
-            width_mm = *header, source = "header (NRRD thicknesses)";
+            width_mm = *header, source = "header (NRRD thicknesses, DICOM SliceThickness or a BIDS sidecar's)";
         } else {
             const ProfileEstimate e = estimate_slice_width(own, spacing, step, p);
             width_mm = e.width * spacing, source = "estimated from the spectra";

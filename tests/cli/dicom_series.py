@@ -163,6 +163,24 @@ for name, kwargs in (("plain", {}), ("rle", {"compress": True})):
         aff = np.abs(theirs.affine - mine.affine).max()
         same = theirs.shape == mine.shape and np.abs(np.asanyarray(theirs.dataobj, np.float64) - mine.get_fdata()).max() == 0
         check(aff < 1e-3 and same, f"{name}: fovea and dcm2niix agree on the affine ({aff:.2g} mm) and the voxels")
+        # dcm2niix's BIDS sidecar (vol.json) carries SliceThickness, which NIfTI has no field for: auto reads it.
+        sidecar = os.path.splitext(nii[0])[0] + ".json"
+        said = json.load(open(sidecar)).get("SliceThickness") if os.path.exists(sidecar) else None
+        check(said is not None and abs(said - float(f"{spacing[2]:.4f}")) < 1e-9,
+              f"{name}: dcm2niix's sidecar holds SliceThickness ({said})")
+        r = run("resample-iso", nii[0], "-o", os.path.join(WORK, name + "-nii-iso.nrrd"), "--spacing", "3.5", "--report", rep)
+        auto = json.load(open(rep))["results"]["auto"] if r.returncode == 0 else {}
+        used = [v.get("slice_thickness_mm") for v in auto.values() if "sidecar" in str(v.get("slice_thickness_source", ""))]
+        check(used and abs(used[0] - float(f"{spacing[2]:.4f}")) < 1e-9,
+              f"{name}: resample-iso's auto takes the NIfTI's sidecar SliceThickness as the slice profile ({used}; {r.stderr.strip()[:120]})")
+        # A sidecar that says nothing usable is named in a warning and ignored (the profile is then estimated).
+        with open(sidecar, "w") as f:
+            json.dump({"SliceThickness": "thin"}, f)
+        r = run("resample-iso", nii[0], "-o", os.path.join(WORK, name + "-nii-iso2.nrrd"), "--spacing", "3.5", "--report", rep)
+        auto = json.load(open(rep))["results"]["auto"] if r.returncode == 0 else {}
+        check(r.returncode == 0 and "vol.json: SliceThickness \"thin\" is not a number > 0" in r.stderr
+              and all("sidecar" not in str(v.get("slice_thickness_source", "")) for v in auto.values()),
+              f"{name}: a sidecar's unusable SliceThickness is named and ignored ({r.stderr.strip()[:160]})")
 
 # --- a pipeline takes a DICOM folder as an input; its stem is the folder's name -------------------------------
 spec = os.path.join(os.path.dirname(__file__), "..", "..", "pipelines", "slice-interpolation.json")

@@ -12,6 +12,9 @@
 #include <itkMetaDataObject.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cstdint>
+#include <cstring>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -23,6 +26,8 @@
 #include <regex>
 #include <sstream>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "tools/common/errors.hpp"
 #include "tools/common/files.hpp"
@@ -342,6 +347,46 @@ itk::ImageIOBase::Pointer io_for_name(const std::string& path) {
     return nullptr;
 }
 
+// dcm2niix writes a BIDS sidecar beside each NIfTI (scan.nii or scan.nii.gz -> scan.json) holding DICOM's
+// SliceThickness, for which NIfTI has no field. dcm2niix stacks the slices along the third axis. Without it
+// --method auto would have to estimate the profile, which cannot tell thin slices far apart from thick ones
+// (docs/methods.md 4.2).
+void read_sidecar_slice_thickness(const std::string& shown_name, VolumeFileInfo& info) {
+    if (files::is_stdio(shown_name)) return;
+    std::string stem = shown_name;
+    for (const char* ext : {".nii.gz", ".nii"})
+        if (stem.size() > std::strlen(ext) &&
+            std::equal(stem.end() - std::ptrdiff_t(std::strlen(ext)), stem.end(), ext,
+                       [](char a, char b) { return std::tolower((unsigned char)a) == b; })) {
+            stem.resize(stem.size() - std::strlen(ext));
+            break;
+        }
+    const std::string sidecar = stem + ".json";
+    const std::string named = "BIDS sidecar " + std::filesystem::path(sidecar).filename().string();  // beside the file named
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(sidecar, ec)) return;
+    constexpr std::uintmax_t largest = 1u << 20;  // sidecars are a few kB
+    if (std::filesystem::file_size(sidecar, ec) > largest || ec) {
+        info.warnings.push_back(named + ": larger than 1 MiB, not read");
+        return;
+    }
+    std::ifstream in(sidecar, std::ios::binary);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) {
+        info.warnings.push_back(named + ": not a JSON object; its SliceThickness is not used");
+        return;
+    }
+    const auto it = j.find("SliceThickness");
+    if (it == j.end()) return;
+    if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() <= 0.0) {
+        info.warnings.push_back(named + ": SliceThickness " + it->dump() + " is not a number > 0; not used");
+        return;
+    }
+    char text[32];
+    std::snprintf(text, sizeof text, "%.17g", it->get<double>());
+    info.metadata[slice_thickness_key(2)] = text;
+}
+
 OpenedIO open_volume(const std::string& shown_name, const std::string& path, bool allow_vectors = false) {
     if (const std::string problem = nrrd_header_problem(path); !problem.empty()) throw InputError(shown_name, "unreadable header: " + problem);
     const std::optional<metaimage::Header> metaimage_header = checked_metaimage_header(shown_name, path);
@@ -412,6 +457,7 @@ OpenedIO open_volume(const std::string& shown_name, const std::string& path, boo
     if (const std::string problem = geometry_problem(g); !problem.empty())
         throw InputError(shown_name, "bad geometry: " + problem);
     info.metadata = string_entries(io->GetMetaDataDictionary(), info.format == "NIfTI");
+    if (info.format == "NIfTI") read_sidecar_slice_thickness(shown_name, info);
     if (vector3) {
         // The samples are read by ITK's vector reader (vector_volume_io.hpp), after these header checks.
         info.components = 3;
