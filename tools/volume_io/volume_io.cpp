@@ -65,10 +65,8 @@ Metadata string_entries(const itk::MetaDataDictionary& dict, bool nifti) {
     for (const auto& key : dict.GetKeys()) {
         // ITK's NRRD reader keeps per-axis slice thicknesses as doubles; resample-iso --method auto reads them
         // (slice_thickness.hpp).
-        if (double thickness = 0.0; key.rfind("NRRD_thicknesses[", 0) == 0 && itk::ExposeMetaData<double>(dict, key, thickness)) {
-            char text[32];
-            std::snprintf(text, sizeof text, "%.17g", thickness);
-            out[key] = text;
+        if (double thickness = 0.0; is_slice_thickness_key(key) && itk::ExposeMetaData<double>(dict, key, thickness)) {
+            set_slice_thickness(out, key[17] - '0', thickness);
             continue;
         }
         if (is_format_key(key)) continue;
@@ -382,9 +380,7 @@ void read_sidecar_slice_thickness(const std::string& shown_name, VolumeFileInfo&
         info.warnings.push_back(named + ": SliceThickness " + it->dump() + " is not a number > 0; not used");
         return;
     }
-    char text[32];
-    std::snprintf(text, sizeof text, "%.17g", it->get<double>());
-    info.metadata[slice_thickness_key(2)] = text;
+    set_slice_thickness(info.metadata, 2, it->get<double>());
 }
 
 OpenedIO open_volume(const std::string& shown_name, const std::string& path, bool allow_vectors = false) {
@@ -626,11 +622,7 @@ VolumeFileInfo dicom_info(const std::string& folder, dicom::Series& series) {
     info.metadata["DICOM_SeriesInstanceUID"] = series.uid;
     if (!series.description.empty()) info.metadata["DICOM_SeriesDescription"] = series.description;
     // The slice profile for resample-iso --method auto, under the key the NRRD reader uses (slice_thickness.hpp).
-    if (series.slice_thickness > 0) {
-        char text[32];
-        std::snprintf(text, sizeof text, "%.17g", series.slice_thickness);
-        info.metadata[slice_thickness_key(2)] = text;
-    }
+    if (series.slice_thickness > 0) set_slice_thickness(info.metadata, 2, series.slice_thickness);
     info.geometry_source = "DICOM " + counted(series.files.size(), "slice") + " sorted along the normal";
     info.warnings = series.warnings;
     return info;
