@@ -17,9 +17,14 @@ namespace fovea::io {
 
 inline std::string slice_thickness_key(int axis) { return "NRRD_thicknesses[" + std::to_string(axis) + "]"; }
 
-inline bool is_slice_thickness_key(const std::string& key) {
-    return key.size() == 19 && key.rfind("NRRD_thicknesses[", 0) == 0 && key[17] >= '0' && key[17] <= '2' && key[18] == ']';
+// The axis a metadata key holds the slice thickness of, if it is one.
+inline std::optional<int> slice_thickness_axis(const std::string& key) {
+    for (int a = 0; a < 3; ++a)
+        if (key == slice_thickness_key(a)) return a;
+    return std::nullopt;
 }
+
+inline bool is_slice_thickness_key(const std::string& key) { return slice_thickness_axis(key).has_value(); }
 
 // The thickness along `axis`, if the metadata holds a finite one > 0.
 inline std::optional<double> slice_thickness(const Metadata& metadata, int axis) {

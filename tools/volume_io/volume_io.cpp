@@ -65,8 +65,9 @@ Metadata string_entries(const itk::MetaDataDictionary& dict, bool nifti) {
     for (const auto& key : dict.GetKeys()) {
         // ITK's NRRD reader keeps per-axis slice thicknesses as doubles; resample-iso --method auto reads them
         // (slice_thickness.hpp).
-        if (double thickness = 0.0; is_slice_thickness_key(key) && itk::ExposeMetaData<double>(dict, key, thickness)) {
-            set_slice_thickness(out, key[17] - '0', thickness);
+        double thickness = 0.0;
+        if (const std::optional<int> axis = slice_thickness_axis(key); axis && itk::ExposeMetaData<double>(dict, key, thickness)) {
+            set_slice_thickness(out, *axis, thickness);
             continue;
         }
         if (is_format_key(key)) continue;
